@@ -1,0 +1,51 @@
+"""rotjax: mechanics of rotating structures (Baillieul & Levi 1991) in JAX.
+
+Results are float64 by default: importing rotjax enables ``jax_enable_x64``. Pass float32 arrays
+(parameters and states) to compute in single precision.
+"""
+
+import jax as _jax
+
+_jax.config.update("jax_enable_x64", True)
+
+from . import models  # noqa: E402
+from ._mechanics import (  # noqa: E402
+    acceleration,
+    damping_matrix,
+    effective_potential,
+    energy,
+    euler_lagrange_residual,
+    free_acceleration,
+    generalized_momentum,
+    gyroscopic_matrix,
+    lagrangian,
+    mass_matrix,
+    momentum,
+    stiffness_matrix,
+    vector_field,
+)
+from ._linearize import Linearization, linearize, stability  # noqa: E402
+from ._model import AbstractModel  # noqa: E402
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "AbstractModel",
+    "acceleration",
+    "damping_matrix",
+    "effective_potential",
+    "energy",
+    "euler_lagrange_residual",
+    "free_acceleration",
+    "generalized_momentum",
+    "gyroscopic_matrix",
+    "lagrangian",
+    "linearize",
+    "Linearization",
+    "mass_matrix",
+    "models",
+    "momentum",
+    "stability",
+    "stiffness_matrix",
+    "vector_field",
+]

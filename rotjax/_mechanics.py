@@ -1,0 +1,239 @@
+r"""Lagrangian mechanics by automatic differentiation, written once for every model.
+
+Notation: ``L(q, qdot, omega)`` is the model's Lagrangian in the rotating frame, ``D(q, qdot)`` its
+Rayleigh function. With the momenta :math:`p = \partial L/\partial\dot q` the Euler--Lagrange
+equations are
+
+.. math:: \frac{d}{dt}\frac{\partial L}{\partial \dot q} - \frac{\partial L}{\partial q}
+          + \frac{\partial D}{\partial \dot q} = 0,
+
+where the total time derivative includes :math:`\dot\omega` when the rotation rate is a prescribed
+function of time. Linearised about a rest point (:math:`\dot q = 0`) they read
+:math:`M\ddot x + (C + G)\dot x + K x = 0` with
+
+* :math:`M = L_{\dot q\dot q}` (mass), :math:`C = D_{\dot q\dot q}` (damping),
+* :math:`G = B - B^T`, :math:`B_{ij} = \partial^2 L/\partial\dot q_i\partial q_j` (gyroscopic, skew),
+* :math:`K = -L_{qq}` (stiffness: the Hessian of the effective potential
+  :math:`V_\mathrm{eff}(q) = -L(q, 0, \omega)`).
+
+Free rotation adds the rotation rate to the velocities: for planar rotation the angle is cyclic
+and :math:`\partial L/\partial\omega` is conserved; in space the body angular velocity obeys the
+Euler--Poincare equation :math:`\frac{d}{dt}\partial L/\partial\omega = \partial L/\partial\omega
+\times\omega`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import jax
+import jax.numpy as jnp
+import lineax as lx
+
+from ._model import AbstractModel, check_omega, check_state
+
+
+def _check(model, q, qdot, omega):
+    if not isinstance(model, AbstractModel):
+        raise ValueError(f"'model' must be a rotjax model (AbstractModel), got {type(model).__name__}")
+    n = model.n_dof
+    check_state("q", q, size=n)
+    if qdot is not None:
+        check_state("qdot", qdot, size=n)
+    if omega is not None:
+        check_omega(model, omega)
+
+
+def _zeros_like_q(q):
+    return jnp.zeros_like(q)
+
+
+def _spd_solve(matrix, rhs):
+    op = lx.MatrixLinearOperator(matrix, lx.positive_semidefinite_tag)
+    return lx.linear_solve(op, rhs, lx.Cholesky()).value
+
+
+def lagrangian(model, q, qdot, omega):
+    """The model's Lagrangian, with argument checks."""
+    _check(model, q, qdot, omega)
+    return model.lagrangian(q, qdot, omega)
+
+
+def generalized_momentum(model, q, qdot, omega):
+    """Momenta conjugate to ``q``: ``dL/dqdot``."""
+    _check(model, q, qdot, omega)
+    return jax.grad(model.lagrangian, argnums=1)(q, qdot, omega)
+
+
+def mass_matrix(model, q, omega, qdot=None):
+    """Mass matrix ``d^2 L / dqdot^2`` at ``(q, qdot)`` (``qdot`` defaults to rest)."""
+    _check(model, q, qdot, omega)
+    qdot = _zeros_like_q(q) if qdot is None else qdot
+    return jax.hessian(model.lagrangian, argnums=1)(q, qdot, omega)
+
+
+def gyroscopic_matrix(model, q, omega):
+    """Skew gyroscopic matrix ``G = B - B^T``, ``B = d^2 L/(dqdot dq)`` at rest."""
+    _check(model, q, None, omega)
+    p = jax.grad(model.lagrangian, argnums=1)
+    b = jax.jacfwd(p, argnums=0)(q, _zeros_like_q(q), omega)
+    return b - b.T
+
+
+def effective_potential(model, q, omega):
+    """``V_eff(q) = -L(q, 0, omega)``: its critical points are the relative equilibria."""
+    _check(model, q, None, omega)
+    return -model.lagrangian(q, _zeros_like_q(q), omega)
+
+
+def stiffness_matrix(model, q, omega):
+    """Stiffness ``K = -d^2 L/dq^2`` at rest: the Hessian of the effective potential."""
+    _check(model, q, None, omega)
+    f = lambda q_: -model.lagrangian(q_, _zeros_like_q(q_), omega)
+    return jax.hessian(f)(q)
+
+
+def damping_matrix(model, q, qdot=None):
+    """Damping ``C = d^2 D/dqdot^2`` of the Rayleigh function."""
+    _check(model, q, qdot, None)
+    qdot = _zeros_like_q(q) if qdot is None else qdot
+    return jax.hessian(model.dissipation, argnums=1)(q, qdot)
+
+
+def _momentum_rate_without_qddot(model, q, qdot, omega, omega_dot):
+    """``dp/dt`` with ``qddot = 0``: ``p_q qdot + p_omega omega_dot`` (one forward pass)."""
+    p = jax.grad(model.lagrangian, argnums=1)
+    zero = _zeros_like_q(qdot)
+    return jax.jvp(p, (q, qdot, omega), (qdot, zero, omega_dot))[1]
+
+
+def _forces(model, q, qdot, omega):
+    """``dL/dq - dD/dqdot``."""
+    lq = jax.grad(model.lagrangian, argnums=0)(q, qdot, omega)
+    dq = jax.grad(model.dissipation, argnums=1)(q, qdot)
+    return lq - dq
+
+
+def euler_lagrange_residual(model, q, qdot, qddot, omega, *, omega_dot=0.0):
+    """``d/dt dL/dqdot - dL/dq + dD/dqdot`` for a prescribed rotation; zero along solutions."""
+    _check(model, q, qdot, omega)
+    check_state("qddot", qddot, size=model.n_dof)
+    omega_dot = jnp.broadcast_to(jnp.asarray(omega_dot, dtype=jnp.result_type(omega)), jnp.shape(omega))
+    p = jax.grad(model.lagrangian, argnums=1)
+    dpdt = jax.jvp(p, (q, qdot, omega), (qdot, qddot, omega_dot))[1]
+    return dpdt - _forces(model, q, qdot, omega)
+
+
+def acceleration(model, q, qdot, omega, *, omega_dot=0.0):
+    """Accelerations ``qddot`` for a prescribed rotation ``omega`` (rate of change ``omega_dot``)."""
+    _check(model, q, qdot, omega)
+    omega = jnp.asarray(omega)
+    omega_dot = jnp.broadcast_to(jnp.asarray(omega_dot, dtype=omega.dtype), omega.shape)
+    m = jax.hessian(model.lagrangian, argnums=1)(q, qdot, omega)
+    rhs = _forces(model, q, qdot, omega) - _momentum_rate_without_qddot(model, q, qdot, omega, omega_dot)
+    return _spd_solve(m, rhs)
+
+
+def _free_lagrangian(model):
+    """``L`` as a function of ``(q, v)`` with velocities ``v = (qdot, omega)`` stacked."""
+    n = model.n_dof
+
+    def lag(q, v):
+        qdot, omega = v[:n], v[n:]
+        omega = omega if model.spatial else omega[0]
+        return model.lagrangian(q, qdot, omega)
+
+    return lag
+
+
+def _stack(model, qdot, omega):
+    return jnp.concatenate([qdot, jnp.reshape(omega, (-1,))])
+
+
+def free_acceleration(model, q, qdot, omega):
+    """``(qddot, omega_dot)`` when the rotation is a degree of freedom.
+
+    Planar: ``d/dt dL/domega = 0``. Spatial: ``d/dt dL/domega = dL/domega x omega``.
+    """
+    _check(model, q, qdot, omega)
+    n = model.n_dof
+    lag = _free_lagrangian(model)
+    v = _stack(model, qdot, omega)
+    pv = jax.grad(lag, argnums=1)
+    mv = jax.hessian(lag, argnums=1)(q, v)
+    p_q_qdot = jax.jvp(lambda q_: pv(q_, v), (q,), (qdot,))[1]
+    lq = jax.grad(lag, argnums=0)(q, v)
+    dq = jax.grad(model.dissipation, argnums=1)(q, qdot)
+    rhs_shape = lq - dq
+    if model.spatial:
+        rhs_rot = jnp.cross(pv(q, v)[n:], omega)
+    else:
+        rhs_rot = jnp.zeros((1,), dtype=v.dtype)
+    rhs = jnp.concatenate([rhs_shape, rhs_rot]) - p_q_qdot
+    a = _spd_solve(mv, rhs)
+    omega_dot = a[n:] if model.spatial else a[n]
+    return a[:n], omega_dot
+
+
+def momentum(model, q, qdot, omega):
+    """Angular momentum ``dL/domega`` (scalar for planar models, body-frame 3-vector in space)."""
+    _check(model, q, qdot, omega)
+    return jax.grad(model.lagrangian, argnums=2)(q, qdot, jnp.asarray(omega, dtype=jnp.result_type(q)))
+
+
+def energy(model, q, qdot, omega, *, rotation: str = "prescribed"):
+    """Energy.
+
+    ``rotation='prescribed'``: the Jacobi integral ``qdot . dL/dqdot - L``, conserved for constant
+    prescribed ``omega`` and no damping. ``rotation='free'``: the total energy
+    ``qdot . dL/dqdot + omega . dL/domega - L``, conserved along free motions without damping.
+    """
+    _check(model, q, qdot, omega)
+    if rotation not in ("prescribed", "free"):
+        raise ValueError(f"'rotation' must be 'prescribed' or 'free', got {rotation!r}")
+    omega = jnp.asarray(omega, dtype=jnp.result_type(q))
+    lag = model.lagrangian(q, qdot, omega)
+    e = jnp.dot(qdot, jax.grad(model.lagrangian, argnums=1)(q, qdot, omega)) - lag
+    if rotation == "free":
+        e = e + jnp.sum(omega * jax.grad(model.lagrangian, argnums=2)(q, qdot, omega))
+    return e
+
+
+def vector_field(model, *, omega=None, rotation: str = "prescribed") -> Callable:
+    """First-order vector field ``f(t, y, args)`` (diffrax signature).
+
+    ``rotation='prescribed'``: ``y = (q, qdot)`` and ``omega`` is a number or a JAX-traceable
+    function of ``t`` (its derivative, from autodiff, enters the equations).
+    ``rotation='free'``: ``y = (q, qdot, omega)`` with ``omega`` 1 or 3 entries; pass no ``omega``.
+    """
+    if not isinstance(model, AbstractModel):
+        raise ValueError(f"'model' must be a rotjax model (AbstractModel), got {type(model).__name__}")
+    n = model.n_dof
+    if rotation == "prescribed":
+        if omega is None:
+            raise ValueError("'omega' is required for rotation='prescribed'")
+        if callable(omega):
+            omega_fn = omega
+        else:
+            check_omega(model, omega)
+            const = jnp.asarray(omega)
+            omega_fn = lambda t: const
+
+        def field(t, y, args=None):
+            q, qdot = y[:n], y[n:]
+            w, wdot = jax.jvp(omega_fn, (t,), (jnp.ones_like(t),))
+            return jnp.concatenate([qdot, acceleration(model, q, qdot, w, omega_dot=wdot)])
+
+        return field
+    if rotation == "free":
+        if omega is not None:
+            raise ValueError("'omega' is part of the state for rotation='free'; do not pass it")
+
+        def field(t, y, args=None):
+            q, qdot, w = y[:n], y[n : 2 * n], y[2 * n :]
+            w = w if model.spatial else w[0]
+            qdd, wdot = free_acceleration(model, q, qdot, w)
+            return jnp.concatenate([qdot, qdd, jnp.reshape(wdot, (-1,))])
+
+        return field
+    raise ValueError(f"'rotation' must be 'prescribed' or 'free', got {rotation!r}")

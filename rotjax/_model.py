@@ -1,0 +1,116 @@
+"""The model interface and parameter validation.
+
+A model is a small final :class:`equinox.Module` whose fields are its physical parameters
+(JAX arrays, so they can be differentiated and vmapped) and which defines
+``lagrangian(q, qdot, omega)``: the Lagrangian written in the frame that rotates with the hub at
+rate ``omega``. Everything else (equations of motion, matrices, energies, equilibria, spectra)
+is derived from it by :mod:`rotjax._mechanics` and friends, written once for all models.
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import ClassVar
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+
+class AbstractModel(eqx.Module):
+    """Base class of every rotjax model.
+
+    Subclasses set the class variable ``spatial`` (``False``: planar rotation about one axis, a
+    scalar ``omega``; ``True``: rotation in space, ``omega`` the 3-vector of body angular
+    velocity) and implement :meth:`lagrangian` and :meth:`undeformed`. They may override
+    :meth:`dissipation` (a Rayleigh function, default zero).
+    """
+
+    spatial: ClassVar[bool] = False
+
+    @abc.abstractmethod
+    def lagrangian(self, q, qdot, omega):
+        """Lagrangian ``L(q, qdot, omega)`` in the frame rotating at ``omega``."""
+
+    def dissipation(self, q, qdot):
+        """Rayleigh dissipation function ``D(q, qdot)``; the generalised force is ``-dD/dqdot``."""
+        return jnp.zeros((), dtype=jnp.result_type(qdot))
+
+    @abc.abstractmethod
+    def undeformed(self):
+        """The reference (undeformed) configuration as a state vector."""
+
+    @property
+    def n_dof(self) -> int:
+        """Number of shape degrees of freedom (length of ``q``)."""
+        return int(jax.eval_shape(self.undeformed).shape[0])
+
+
+# --------------------------------------------------------------------------------------------
+# Validation. Checks run on concrete values only: under jit/vmap/grad the fields are tracers and
+# cannot be inspected, so a traced model is trusted (it was checked when it was built concretely,
+# or its values come from an optimiser the user controls).
+
+
+def _concrete(x):
+    if isinstance(x, jax.core.Tracer):
+        return None
+    try:
+        return np.asarray(x)
+    except Exception:  # pragma: no cover - exotic array types
+        return None
+
+
+def as_param(x):
+    """Converter for parameter fields: a JAX array of floating dtype (float64 by default)."""
+    x = jnp.asarray(x)
+    if not jnp.issubdtype(x.dtype, jnp.inexact):
+        x = x.astype(jnp.result_type(float))
+    return x
+
+
+def check_param(name: str, value, *, rule: str = "finite", shape=None) -> None:
+    """Raise ``ValueError`` naming ``name`` if the concrete ``value`` breaks ``rule``.
+
+    ``rule`` is one of ``'finite'``, ``'positive'`` (> 0), ``'nonnegative'`` (>= 0). ``shape``
+    (optional) is the required shape; ``()`` means scalar.
+    """
+    if shape is not None and jnp.shape(value) != tuple(shape):
+        raise ValueError(
+            f"parameter {name!r} must have shape {tuple(shape)}, got {jnp.shape(value)}"
+        )
+    v = _concrete(value)
+    if v is None:
+        return
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"parameter {name!r} must be finite, got {v}")
+    if rule == "positive" and not np.all(v > 0):
+        raise ValueError(f"parameter {name!r} must be positive (> 0), got {v}")
+    if rule == "nonnegative" and not np.all(v >= 0):
+        raise ValueError(f"parameter {name!r} must be non-negative (>= 0), got {v}")
+
+
+def check_state(name: str, value, *, size: int | None = None, ndim: int | None = 1) -> None:
+    """Raise ``ValueError`` if a concrete state array is non-finite or has the wrong size."""
+    if ndim is not None and jnp.ndim(value) != ndim:
+        raise ValueError(f"{name!r} must be an array of {ndim} dimension(s), got shape {jnp.shape(value)}")
+    if size is not None and jnp.shape(value)[-1] != size:
+        raise ValueError(f"{name!r} must have {size} entries, got shape {jnp.shape(value)}")
+    v = _concrete(value)
+    if v is not None and not np.all(np.isfinite(v)):
+        raise ValueError(f"{name!r} must be finite, got {v}")
+
+
+def check_omega(model: AbstractModel, omega) -> None:
+    """Check that ``omega`` has the shape the model's kind of rotation needs."""
+    want = (3,) if model.spatial else ()
+    if jnp.shape(omega) != want:
+        kind = "a 3-vector of body angular velocity" if model.spatial else "a scalar rotation rate"
+        raise ValueError(
+            f"'omega' for {type(model).__name__} must be {kind} (shape {want}), "
+            f"got shape {jnp.shape(omega)}"
+        )
+    v = _concrete(omega)
+    if v is not None and not np.all(np.isfinite(v)):
+        raise ValueError(f"'omega' must be finite, got {v}")

@@ -1,0 +1,148 @@
+"""Rotating pendulums of Section 6: the universal-joint pendulum and the planar pendulum."""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from .._model import AbstractModel, as_param, check_param
+
+
+class UniversalJointPendulum(AbstractModel):
+    r"""Rigid pendulum hung from a universal joint, forced to rotate about the vertical (Fig. 8).
+
+    **Coordinates** ``q = (phi1, phi2)``: rotations about the principal body axes ``x`` and ``y``
+    (the two joint axes); ``omega = dtheta/dt`` about the inertial vertical, prescribed.
+
+    **Lagrangian** (paper (43) with :math:`\dot\theta = \omega`, gravity normalised by ``mgl``):
+
+    .. math::
+        L = \tfrac12\left[I_x(\omega s_2 + \dot\phi_1)^2 + I_y(\omega c_2 s_1 - \dot\phi_2 c_1)^2
+            + I_z(\omega c_1 c_2 + \dot\phi_2 s_1)^2\right] + mgl\, c_1 c_2,
+
+    with :math:`s_i = \sin\phi_i`, :math:`c_i = \cos\phi_i`; it is the reduced Lagrangian (44)
+    (whose gyroscopic term is :math:`I_x s_2\omega\dot\phi_1`, not :math:`I_x s_1\omega\dot\phi_1`
+    as printed; see ``docs/paper-notes.md``). Joint damping :math:`D = \tfrac12(d_1\dot\phi_1^2 +
+    d_2\dot\phi_2^2)`, equation (46).
+
+    **Known results** (``mgl = 1``): equilibria (47)-(48); at ``q = 0`` the linearisation
+    (49)-(50) with characteristic equation (51); pitchforks at :math:`\omega^2 = 1/(I_x - I_z)`
+    (branch :math:`\phi_1 = 0,\ \cos\phi_2 = 1/((I_x - I_z)\omega^2)`) and
+    :math:`\omega^2 = 1/(I_y - I_z)` (branch :math:`\phi_2 = 0,\ \cos\phi_1 = 1/((I_y - I_z)\omega^2)`),
+    Proposition 6.1.
+    """
+
+    Ix: jax.Array = eqx.field(converter=as_param)
+    Iy: jax.Array = eqx.field(converter=as_param)
+    Iz: jax.Array = eqx.field(converter=as_param)
+    d1: jax.Array = eqx.field(converter=as_param, default=0.0)
+    d2: jax.Array = eqx.field(converter=as_param, default=0.0)
+    mgl: jax.Array = eqx.field(converter=as_param, default=1.0)
+
+    def __check_init__(self):
+        for name in ("Ix", "Iy", "Iz", "mgl"):
+            check_param(name, getattr(self, name), rule="positive", shape=())
+        for name in ("d1", "d2"):
+            check_param(name, getattr(self, name), rule="nonnegative", shape=())
+
+    def body_angular_velocity(self, q, qdot, omega):
+        """Body-frame angular velocity of the pendulum (the brackets of (43))."""
+        s1, s2 = jnp.sin(q[0]), jnp.sin(q[1])
+        c1, c2 = jnp.cos(q[0]), jnp.cos(q[1])
+        return jnp.stack(
+            [
+                omega * s2 + qdot[0],
+                omega * c2 * s1 - qdot[1] * c1,
+                omega * c1 * c2 + qdot[1] * s1,
+            ]
+        )
+
+    def lagrangian(self, q, qdot, omega):
+        w = self.body_angular_velocity(q, qdot, omega)
+        kinetic = 0.5 * (self.Ix * w[0] ** 2 + self.Iy * w[1] ** 2 + self.Iz * w[2] ** 2)
+        return kinetic + self.mgl * jnp.cos(q[0]) * jnp.cos(q[1])
+
+    def dissipation(self, q, qdot):
+        return 0.5 * (self.d1 * qdot[0] ** 2 + self.d2 * qdot[1] ** 2)
+
+    def undeformed(self):
+        return jnp.zeros(2, dtype=jnp.result_type(self.Ix))
+
+
+class PlanarPendulum(AbstractModel):
+    r"""The one-degree-of-freedom rotating pendulum: the universal-joint pendulum with
+    :math:`\phi_2 \equiv 0` (its joint about ``y`` locked), swinging in the rotating plane.
+
+    **Coordinates** ``q = (phi,)``; ``omega`` about the vertical, prescribed.
+
+    **Lagrangian**
+
+    .. math:: L = \tfrac12 I_x\dot\phi^2 + \tfrac12(I_z\cos^2\phi + I_y\sin^2\phi)\omega^2
+              + mgl\cos\phi, \qquad D = \tfrac12 d\,\dot\phi^2.
+
+    **Known results**: linearisation at ``phi = 0`` is (55),
+    :math:`\ddot x + \beta\dot x + (\gamma - \alpha\omega^2)x = 0` with :math:`\beta = d/I_x`,
+    :math:`\gamma = mgl/I_x`, :math:`\alpha = (I_y - I_z)/I_x`; pitchfork at
+    :math:`\omega^2 = mgl/(I_y - I_z)`, branch :math:`\cos\phi = mgl/((I_y - I_z)\omega^2)`.
+    The bead on a hoop is the limit ``Iz -> 0`` (see :class:`BeadOnHoop`).
+    """
+
+    Ix: jax.Array = eqx.field(converter=as_param)
+    Iy: jax.Array = eqx.field(converter=as_param)
+    Iz: jax.Array = eqx.field(converter=as_param)
+    d: jax.Array = eqx.field(converter=as_param, default=0.0)
+    mgl: jax.Array = eqx.field(converter=as_param, default=1.0)
+
+    def __check_init__(self):
+        for name in ("Ix", "Iy", "Iz", "mgl"):
+            check_param(name, getattr(self, name), rule="positive", shape=())
+        check_param("d", self.d, rule="nonnegative", shape=())
+
+    def lagrangian(self, q, qdot, omega):
+        c, s = jnp.cos(q[0]), jnp.sin(q[0])
+        return (
+            0.5 * self.Ix * qdot[0] ** 2
+            + 0.5 * (self.Iz * c**2 + self.Iy * s**2) * omega**2
+            + self.mgl * c
+        )
+
+    def dissipation(self, q, qdot):
+        return 0.5 * self.d * qdot[0] ** 2
+
+    def undeformed(self):
+        return jnp.zeros(1, dtype=jnp.result_type(self.Ix))
+
+
+class BeadOnHoop(AbstractModel):
+    r"""A bead of mass ``m`` on a hoop of radius ``R`` spinning about its vertical diameter.
+
+    **Coordinates** ``q = (theta,)``, the angle from the bottom of the hoop.
+
+    **Lagrangian** :math:`L = \tfrac12 m R^2(\dot\theta^2 + \omega^2\sin^2\theta) + m g R\cos\theta`,
+    damping :math:`D = \tfrac12 c\dot\theta^2`.
+
+    **Known results**: pitchfork at :math:`\omega^2 = g/R`; for :math:`\omega^2 > g/R` the bead
+    sits at :math:`\cos\theta = g/(R\omega^2)` (stable) and the bottom is unstable.
+    """
+
+    R: jax.Array = eqx.field(converter=as_param, default=1.0)
+    g: jax.Array = eqx.field(converter=as_param, default=9.81)
+    m: jax.Array = eqx.field(converter=as_param, default=1.0)
+    c: jax.Array = eqx.field(converter=as_param, default=0.0)
+
+    def __check_init__(self):
+        for name in ("R", "g", "m"):
+            check_param(name, getattr(self, name), rule="positive", shape=())
+        check_param("c", self.c, rule="nonnegative", shape=())
+
+    def lagrangian(self, q, qdot, omega):
+        th = q[0]
+        mr2 = self.m * self.R**2
+        return 0.5 * mr2 * (qdot[0] ** 2 + omega**2 * jnp.sin(th) ** 2) + self.m * self.g * self.R * jnp.cos(th)
+
+    def dissipation(self, q, qdot):
+        return 0.5 * self.c * qdot[0] ** 2
+
+    def undeformed(self):
+        return jnp.zeros(1, dtype=jnp.result_type(self.R))

@@ -1,0 +1,67 @@
+"""Example 2.1: a rigid body in space carrying a point mass on a damped spring."""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+
+from .._model import AbstractModel, as_param, check_param
+
+
+class RigidBodySpringMass(AbstractModel):
+    r"""Example 2.1: a rigid body (principal moments ``I1, I2, I3`` about its fixed centre of mass)
+    with a point mass ``m`` on a spring (stiffness ``k``, rest position ``x0``, damping ``c``)
+    constrained to the body ``x``-axis.
+
+    **Coordinates** ``q = (x,)``, the mass's position on the axis; ``omega`` is the body-frame
+    angular velocity (a 3-vector), free (``rotation='free'``) or prescribed.
+
+    **Lagrangian**
+
+    .. math:: L = \tfrac12\omega^T I(x)\omega + \tfrac12 m\dot x^2 - \tfrac12 k(x - x_0)^2,
+       \qquad I(x) = \mathrm{diag}(I_1, I_2 + m x^2, I_3 + m x^2),
+
+    :math:`D = \tfrac12 c\dot x^2`. Its Euler--Poincare equations are (10) (with ``m = 1``; the
+    spring equation's right-hand side is :math:`x(\omega_2^2 + \omega_3^2)`, the paper drops the
+    factor ``x``).
+
+    **Known results**: energy :math:`E = \tfrac12\omega^T I(x)\omega + \tfrac12 m\dot x^2 +
+    \tfrac12 k(x - x_0)^2` with :math:`\dot E = -c\dot x^2`; body angular momentum
+    :math:`I(x)\omega` has constant norm. With ``c > 0``: ``I2 != I3`` tends to a steady rotation
+    about a principal axis, ``I2 == I3`` may tend to a precession.
+    """
+
+    spatial = True
+
+    I1: jax.Array = eqx.field(converter=as_param)
+    I2: jax.Array = eqx.field(converter=as_param)
+    I3: jax.Array = eqx.field(converter=as_param)
+    k: jax.Array = eqx.field(converter=as_param)
+    x0: jax.Array = eqx.field(converter=as_param)
+    c: jax.Array = eqx.field(converter=as_param, default=0.0)
+    m: jax.Array = eqx.field(converter=as_param, default=1.0)
+
+    def __check_init__(self):
+        for name in ("I1", "I2", "I3", "k", "m"):
+            check_param(name, getattr(self, name), rule="positive", shape=())
+        check_param("x0", self.x0, rule="finite", shape=())
+        check_param("c", self.c, rule="nonnegative", shape=())
+
+    def inertia(self, q):
+        """Body inertia tensor :math:`I(x)` including the point mass."""
+        mx2 = self.m * q[0] ** 2
+        return jnp.diag(jnp.stack([self.I1, self.I2 + mx2, self.I3 + mx2]))
+
+    def lagrangian(self, q, qdot, omega):
+        return (
+            0.5 * omega @ self.inertia(q) @ omega
+            + 0.5 * self.m * qdot[0] ** 2
+            - 0.5 * self.k * (q[0] - self.x0) ** 2
+        )
+
+    def dissipation(self, q, qdot):
+        return 0.5 * self.c * qdot[0] ** 2
+
+    def undeformed(self):
+        return jnp.reshape(self.x0, (1,))
