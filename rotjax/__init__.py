@@ -25,18 +25,24 @@ from ._mechanics import (  # noqa: E402
     vector_field,
 )
 from ._linearize import Linearization, linearize, stability  # noqa: E402
+from ._equilibrium import Equilibrium, amended_potential, equilibrium, free_linearization  # noqa: E402
+from ._errors import RotjaxError  # noqa: E402
 from ._model import AbstractModel  # noqa: E402
 
 __version__ = "0.1.0"
 
 __all__ = [
     "AbstractModel",
+    "amended_potential",
     "acceleration",
     "damping_matrix",
     "effective_potential",
     "energy",
+    "equilibrium",
+    "Equilibrium",
     "euler_lagrange_residual",
     "free_acceleration",
+    "free_linearization",
     "generalized_momentum",
     "gyroscopic_matrix",
     "lagrangian",
@@ -45,6 +51,7 @@ __all__ = [
     "mass_matrix",
     "models",
     "momentum",
+    "RotjaxError",
     "stability",
     "stiffness_matrix",
     "vector_field",

@@ -1,0 +1,287 @@
+r"""Relative equilibria (steady rotations) by Newton's method on the autodiff equations.
+
+A relative equilibrium is a rest point :math:`\dot q = 0` of the shape in the rotating frame.
+
+* **Prescribed rotation rate** ``omega``: :math:`\partial L/\partial q\,(q, 0, \omega) = 0`, i.e. a
+  critical point of the effective potential :math:`V_\mathrm{eff}(q) = -L(q, 0, \omega)`.
+* **Free planar rotation at angular momentum** ``M``: the unknowns are ``(q, omega)`` and the
+  system is :math:`\partial L/\partial q = 0,\ \partial L/\partial\omega = M`. Eliminating
+  :math:`\omega` through the second equation gives the *amended potential* (Routh)
+
+  .. math:: V_M(q) = \omega(q)\,M - L(q, 0, \omega(q)),\qquad
+            \partial_\omega L(q, 0, \omega(q)) = M,
+
+  whose critical points are the same equilibria (:math:`\nabla V_M = -\partial_q L` by the
+  envelope theorem) and whose Hessian is the Schur complement
+  :math:`K_M = -L_{qq} + L_{q\omega} L_{\omega\omega}^{-1} L_{\omega q}`: the stiffness of the
+  motion at fixed angular momentum. :func:`free_linearization` builds the whole reduced (Routh)
+  linearisation the same way, by eliminating :math:`\omega` from the Hessian of
+  :math:`L(q, \dot q, \omega)`.
+
+Solves are differentiable with respect to everything in ``model`` and to ``omega`` / ``momentum``
+by the implicit function theorem (``optimistix.ImplicitAdjoint``), in forward and reverse mode.
+"""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import optimistix as optx
+
+from . import _linearize as lin
+from . import _mechanics as mech
+from ._errors import RotjaxError
+from ._model import AbstractModel, check_omega, check_state
+
+# Status codes of a solve (``Equilibrium.status``).
+SUCCESS, MAX_STEPS, NONFINITE, FAILED = 0, 1, 2, 3
+STATUS_MESSAGES = (
+    "converged",
+    "Newton solve did not converge within max_steps",
+    "Newton solve went non-finite (NaN or inf in the state or the residual)",
+    "Newton solve failed (singular Jacobian or divergence)",
+)
+
+
+class Equilibrium(eqx.Module):
+    """A relative equilibrium ``(q, qdot = 0)`` at rotation rate ``omega``.
+
+    ``momentum`` is ``dL/domega`` there (scalar for planar models, body 3-vector in space);
+    ``residual`` the norm of the equilibrium equations at ``q``; ``status`` an integer code
+    (0 converged, 1 max steps, 2 non-finite, 3 singular/diverged; see ``message``) and
+    ``num_steps`` the Newton iterations used.
+    """
+
+    q: jax.Array
+    omega: jax.Array
+    momentum: jax.Array
+    residual: jax.Array
+    status: jax.Array
+    num_steps: jax.Array
+
+    @property
+    def success(self):
+        """``True`` where the solve converged (an array under ``vmap``)."""
+        return self.status == SUCCESS
+
+    @property
+    def message(self) -> str:
+        """Human-readable status (concrete, unbatched results only)."""
+        return STATUS_MESSAGES[int(self.status)]
+
+
+def _tolerances(dtype, rtol, atol):
+    small = jnp.finfo(dtype).eps ** 0.625  # ~1.6e-10 in float64, ~4.7e-5 in float32
+    return (small if rtol is None else rtol), (small if atol is None else atol)
+
+
+def _omega_residual(q, args):
+    model, omega = args
+    return -jax.grad(model.lagrangian, argnums=0)(q, jnp.zeros_like(q), omega)
+
+
+def _momentum_residual(y, args):
+    model, m = args
+    q, omega = y[:-1], y[-1]
+    qdot = jnp.zeros_like(q)
+    fq = -jax.grad(model.lagrangian, argnums=0)(q, qdot, omega)
+    fw = jax.grad(model.lagrangian, argnums=2)(q, qdot, omega) - m
+    return jnp.concatenate([fq, jnp.reshape(fw, (1,))])
+
+
+def _omega_for_momentum(model, q, m, omega0):
+    """One Newton step on ``dL/domega (q, 0, omega) = M`` from ``omega0`` (exact when ``L`` is
+    quadratic in the velocities, as for every mechanical Lagrangian)."""
+    qdot = jnp.zeros_like(q)
+    lw = jax.grad(model.lagrangian, argnums=2)
+    lww = jax.grad(lw, argnums=2)(q, qdot, omega0)
+    return omega0 - (lw(q, qdot, omega0) - m) / lww
+
+
+def _status(sol, resid, y):
+    ok = sol.result == optx.RESULTS.successful
+    maxed = sol.result == optx.RESULTS.nonlinear_max_steps_reached
+    status = jnp.where(ok, SUCCESS, jnp.where(maxed, MAX_STEPS, FAILED))
+    finite = jnp.all(jnp.isfinite(y)) & jnp.isfinite(resid)
+    return jnp.where(finite, status, NONFINITE).astype(jnp.int32)
+
+
+@eqx.filter_jit
+def _solve_omega(model, omega, guess, solver, max_steps):
+    args = (model, omega)
+    sol = optx.root_find(
+        _omega_residual, solver, guess, args, max_steps=max_steps, throw=False,
+        adjoint=optx.ImplicitAdjoint(),
+    )
+    q = sol.value
+    resid = jnp.linalg.norm(_omega_residual(q, args))
+    m = jax.grad(model.lagrangian, argnums=2)(q, jnp.zeros_like(q), omega)
+    return Equilibrium(q, omega, m, resid, _status(sol, resid, q), sol.stats["num_steps"])
+
+
+@eqx.filter_jit
+def _solve_momentum(model, m, guess, w0, solver, max_steps):
+    if w0 is None:
+        w0 = _omega_for_momentum(model, guess, m, jnp.zeros((), guess.dtype))
+    y0 = jnp.concatenate([guess, jnp.reshape(w0, (1,))])
+    args = (model, m)
+    sol = optx.root_find(
+        _momentum_residual, solver, y0, args, max_steps=max_steps, throw=False,
+        adjoint=optx.ImplicitAdjoint(),
+    )
+    y = sol.value
+    resid = jnp.linalg.norm(_momentum_residual(y, args))
+    return Equilibrium(y[:-1], y[-1], m, resid, _status(sol, resid, y), sol.stats["num_steps"])
+
+
+def _boundary(eq: Equilibrium, throw: bool, what: str) -> Equilibrium:
+    if not throw:
+        return eq
+    if isinstance(eq.status, jax.core.Tracer):
+        q = eqx.error_if(
+            eq.q,
+            eq.status != SUCCESS,
+            f"rotjax.equilibrium: Newton solve did not converge or went non-finite ({what}); "
+            "pass throw=False to get the status instead",
+        )
+        return eqx.tree_at(lambda e: e.q, eq, q)
+    status = jnp.asarray(eq.status)
+    if status.ndim == 0 and int(status) != SUCCESS:
+        raise RotjaxError(
+            f"rotjax.equilibrium: {STATUS_MESSAGES[int(status)]} ({what}): residual "
+            f"{float(eq.residual):.3e} after {int(eq.num_steps)} steps, last q = {eq.q}, "
+            f"omega = {eq.omega}. Try a better 'guess', a larger 'max_steps', or throw=False."
+        )
+    if status.ndim > 0 and bool(jnp.any(status != SUCCESS)):
+        bad = int(jnp.sum(status != SUCCESS))
+        raise RotjaxError(f"rotjax.equilibrium: {bad} of {status.size} solves failed ({what})")
+    return eq
+
+
+def equilibrium(
+    model: AbstractModel,
+    *,
+    omega=None,
+    momentum=None,
+    guess,
+    omega_guess=None,
+    rtol: float | None = None,
+    atol: float | None = None,
+    max_steps: int = 64,
+    solver=None,
+    throw: bool = True,
+) -> Equilibrium:
+    """Solve for a relative equilibrium of ``model``.
+
+    **Arguments** (keyword-only):
+
+    - ``omega``: the prescribed rotation rate (scalar; a 3-vector for spatial models). Solves
+      ``dL/dq (q, 0, omega) = 0`` for ``q``.
+    - ``momentum``: instead of ``omega``, the angular momentum ``M`` of a freely rotating planar
+      model. Solves ``dL/dq = 0, dL/domega = M`` for ``(q, omega)``.
+    - ``guess``: initial ``q``. ``omega_guess`` (momentum only): initial ``omega``; by default the
+      rate at which ``guess`` has momentum ``M``.
+    - ``rtol``, ``atol``: Newton tolerances (default ``eps**0.625`` of the dtype: 1.6e-10 in
+      float64, 4.7e-5 in float32); ``max_steps``; ``solver``: any optimistix root finder
+      (default ``optimistix.Newton(rtol, atol)``).
+    - ``throw``: raise :class:`~rotjax.RotjaxError` if the solve fails (under ``jit``: an
+      equinox runtime error); ``False`` returns the result with its ``status`` set instead.
+
+    Differentiable (forward and reverse mode) with respect to the model's parameters and to
+    ``omega`` / ``momentum`` through the implicit function theorem.
+    """
+    if not isinstance(model, AbstractModel):
+        raise ValueError(f"'model' must be a rotjax model (AbstractModel), got {type(model).__name__}")
+    if (omega is None) == (momentum is None):
+        raise ValueError("pass exactly one of 'omega' (prescribed rotation) or 'momentum' (free rotation)")
+    n = model.n_dof
+    check_state("guess", guess, size=n)
+    guess = jnp.asarray(guess)
+    if not jnp.issubdtype(guess.dtype, jnp.inexact):
+        guess = guess.astype(jnp.result_type(float))
+    dtype = guess.dtype
+    rtol, atol = _tolerances(dtype, rtol, atol)
+    if solver is None:
+        solver = optx.Newton(rtol=rtol, atol=atol)
+    if omega is not None:
+        check_omega(model, omega)
+        omega = jnp.asarray(omega, dtype=dtype)
+        eq = _solve_omega(model, omega, guess, solver, max_steps)
+        return _boundary(eq, throw, f"omega = {omega}" if not isinstance(omega, jax.core.Tracer) else "traced omega")
+    if model.spatial:
+        raise ValueError(
+            f"'momentum' is supported for planar free-rotation models only; {type(model).__name__} "
+            "rotates in space (pass 'omega' instead)"
+        )
+    if jnp.shape(momentum) != ():
+        raise ValueError(f"'momentum' must be a scalar, got shape {jnp.shape(momentum)}")
+    m = jnp.asarray(momentum, dtype=dtype)
+    w0 = None
+    if omega_guess is not None:
+        check_omega(model, omega_guess)
+        w0 = jnp.asarray(omega_guess, dtype=dtype)
+    eq = _solve_momentum(model, m, guess, w0, solver, max_steps)
+    return _boundary(eq, throw, f"momentum = {m}" if not isinstance(m, jax.core.Tracer) else "traced momentum")
+
+
+# --------------------------------------------------------------------------------------------
+# Linearisation at fixed angular momentum (Routh reduction), for free planar rotation.
+
+
+def free_linearization(model: AbstractModel, q, omega) -> lin.Linearization:
+    r"""Linearisation of a freely rotating planar model about the relative equilibrium
+    ``(q, omega)`` at fixed angular momentum ``M = dL/domega``: the Routhian
+    :math:`R(q, \dot q) = L - \omega M` with :math:`\omega` eliminated through
+    :math:`\partial L/\partial\omega = M`. Its second derivatives are Schur complements of the
+    Hessian :math:`H` of :math:`L(q, \dot q, \omega)`,
+    :math:`R_{ab} = L_{ab} - L_{a\omega}L_{\omega\omega}^{-1}L_{\omega b}`, giving
+    ``M = R_qdot,qdot``, ``G = B - B^T`` with ``B = R_qdot,q``, ``K = -R_qq`` (the Hessian of the
+    amended potential) and the shape damping ``C``.
+    """
+    if model.spatial:
+        raise ValueError("free_linearization is for planar models (scalar omega)")
+    q = jnp.asarray(q)
+    n = q.shape[0]
+    omega = jnp.asarray(omega, dtype=q.dtype)
+
+    def lag(z):
+        return model.lagrangian(z[:n], z[n : 2 * n], z[2 * n])
+
+    z = jnp.concatenate([q, jnp.zeros_like(q), jnp.reshape(omega, (1,))])
+    h = jax.hessian(lag)(z)
+    hw = h[:, 2 * n]
+    schur = h[: 2 * n, : 2 * n] - jnp.outer(hw[: 2 * n], hw[: 2 * n]) / hw[2 * n]
+    rqq, rvq, rvv = schur[:n, :n], schur[n:, :n], schur[n:, n:]
+    return lin.Linearization(
+        M=rvv,
+        C=mech.damping_matrix(model, q),
+        G=rvq - rvq.T,
+        K=-rqq,
+        q=q,
+        omega=omega,
+    )
+
+
+def amended_potential(model: AbstractModel, q, momentum):
+    r"""Amended potential :math:`V_M(q) = \omega(q) M - L(q, 0, \omega(q))` of a freely rotating
+    planar model, :math:`\omega(q)` solving :math:`\partial L/\partial\omega(q, 0, \omega) = M`
+    (by Newton's method; differentiable by the implicit function theorem). Its critical points are
+    the relative equilibria at angular momentum ``M`` and its Hessian there is the stiffness at
+    fixed ``M`` (``free_linearization(...).K``).
+    """
+    if model.spatial:
+        raise ValueError("amended_potential is for planar models (scalar omega)")
+    q = jnp.asarray(q)
+    m = jnp.asarray(momentum, dtype=q.dtype)
+    qdot = jnp.zeros_like(q)
+
+    def fn(w, args):
+        q_, m_ = args
+        return jax.grad(model.lagrangian, argnums=2)(q_, qdot, w) - m_
+
+    rtol, atol = _tolerances(q.dtype, None, None)
+    w0 = _omega_for_momentum(model, jax.lax.stop_gradient(q), jax.lax.stop_gradient(m), jnp.zeros((), q.dtype))
+    w = optx.root_find(fn, optx.Newton(rtol=rtol, atol=atol), w0, (q, m), max_steps=32,
+                       throw=False, adjoint=optx.ImplicitAdjoint()).value
+    return w * m - model.lagrangian(q, qdot, w)
