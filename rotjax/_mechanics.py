@@ -28,7 +28,7 @@ from collections.abc import Callable
 
 import jax
 import jax.numpy as jnp
-import lineax as lx
+import jax.scipy.linalg as jsl
 
 from ._model import AbstractModel, check_omega, check_state
 
@@ -49,8 +49,10 @@ def _zeros_like_q(q):
 
 
 def _spd_solve(matrix, rhs):
-    op = lx.MatrixLinearOperator(matrix, lx.positive_semidefinite_tag)
-    return lx.linear_solve(op, rhs, lx.Cholesky()).value
+    # Cholesky via jax.scipy rather than lineax: same factorisation, but it compiles about twice as
+    # fast inside implicit ODE solvers, where the vector field is traced many times (see
+    # scripts/bench_spinup.py).
+    return jsl.cho_solve(jsl.cho_factor(matrix), rhs)
 
 
 def lagrangian(model, q, qdot, omega):
