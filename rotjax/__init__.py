@@ -27,6 +27,7 @@ from ._mechanics import (  # noqa: E402
 from ._linearize import Linearization, linearize, stability  # noqa: E402
 from ._equilibrium import Equilibrium, amended_potential, equilibrium, free_linearization  # noqa: E402
 from ._errors import RotjaxError  # noqa: E402
+from ._locality import Locality, locality  # noqa: E402
 from ._model import AbstractModel  # noqa: E402
 
 __version__ = "0.1.0"
@@ -48,6 +49,8 @@ __all__ = [
     "lagrangian",
     "linearize",
     "Linearization",
+    "Locality",
+    "locality",
     "mass_matrix",
     "models",
     "momentum",

@@ -2,6 +2,9 @@
 
 from .chain import PlanarChain, UniversalJointChain
 from .hub import Hub
+from .inextensible import InextensibleBeam
+from .rod import LongitudinalRod, ShearBeam
+from .string import RotatingString, StringSpeedWarning
 from .disc import RadialSpringDisc, TransverseSpringDisc
 from .pendulum import BeadOnHoop, PlanarPendulum, UniversalJointPendulum
 from .rigid_body import RigidBodySpringMass
@@ -9,10 +12,15 @@ from .rigid_body import RigidBodySpringMass
 __all__ = [
     "BeadOnHoop",
     "Hub",
+    "InextensibleBeam",
+    "LongitudinalRod",
     "PlanarChain",
     "PlanarPendulum",
     "RadialSpringDisc",
     "RigidBodySpringMass",
+    "RotatingString",
+    "ShearBeam",
+    "StringSpeedWarning",
     "TransverseSpringDisc",
     "UniversalJointChain",
     "UniversalJointPendulum",
