@@ -27,16 +27,22 @@ from ._mechanics import (  # noqa: E402
 from ._linearize import Linearization, linearize, stability  # noqa: E402
 from ._equilibrium import Equilibrium, amended_potential, equilibrium, free_linearization  # noqa: E402
 from ._errors import RotjaxError  # noqa: E402
+from ._continuation import continuation  # noqa: E402
+from ._diagram import Branch, Diagram, SpecialPoint  # noqa: E402
 from ._locality import Locality, locality  # noqa: E402
 from ._model import AbstractModel  # noqa: E402
+from ._simulate import SimulationError, Solution, simulate  # noqa: E402
 
 __version__ = "0.1.0"
 
 __all__ = [
     "AbstractModel",
+    "Branch",
     "amended_potential",
     "acceleration",
+    "continuation",
     "damping_matrix",
+    "Diagram",
     "effective_potential",
     "energy",
     "equilibrium",
@@ -55,6 +61,10 @@ __all__ = [
     "models",
     "momentum",
     "RotjaxError",
+    "SimulationError",
+    "simulate",
+    "Solution",
+    "SpecialPoint",
     "stability",
     "stiffness_matrix",
     "vector_field",

@@ -99,6 +99,21 @@ def _omega_for_momentum(model, q, m, omega0):
     return omega0 - (lw(q, qdot, omega0) - m) / lww
 
 
+def _slaved_omega(model, q, m):
+    """``omega`` with ``dL/domega (q, 0, omega) = M``: three Newton steps from 0 (the first is
+    exact for Lagrangians quadratic in the velocities)."""
+    w = jnp.zeros((), q.dtype)
+    for _ in range(3):
+        w = _omega_for_momentum(model, q, m, w)
+    return w
+
+
+def _reduced_residual(q, args):
+    model, m = args
+    w = _slaved_omega(model, q, m)
+    return -jax.grad(model.lagrangian, argnums=0)(q, jnp.zeros_like(q), w)
+
+
 def _status(sol, resid, y):
     ok = sol.result == optx.RESULTS.successful
     maxed = sol.result == optx.RESULTS.nonlinear_max_steps_reached
@@ -123,7 +138,13 @@ def _solve_omega(model, omega, guess, solver, max_steps):
 @eqx.filter_jit
 def _solve_momentum(model, m, guess, w0, solver, max_steps):
     if w0 is None:
-        w0 = _omega_for_momentum(model, guess, m, jnp.zeros((), guess.dtype))
+        # Newton on the amended-potential gradient in q alone (omega slaved to M), whose basins
+        # are those of the guess's shape; then polish (q, omega) on the full system below.
+        sol0 = optx.root_find(_reduced_residual, solver, jax.lax.stop_gradient(guess),
+                              jax.lax.stop_gradient((model, m)), max_steps=max_steps, throw=False)
+        ok = jnp.all(jnp.isfinite(sol0.value))
+        guess = jnp.where(ok, sol0.value, guess)
+        w0 = _slaved_omega(model, guess, jax.lax.stop_gradient(m))
     y0 = jnp.concatenate([guess, jnp.reshape(w0, (1,))])
     args = (model, m)
     sol = optx.root_find(

@@ -49,7 +49,7 @@ def test_bead_on_hoop():
 DISC = dict(I=1.0, m=1.0, m1=1.0, k=1.0, r=1.0)  # alpha = 1/2
 
 
-@pytest.mark.parametrize("M,guess", [(1.0, [1.3]), (3.0, [-0.6]), (3.0, [-0.3])])
+@pytest.mark.parametrize("M,guess", [(1.0, [1.3]), (3.0, [-1.2]), (3.0, [-0.3])])
 def test_radial_disc_momentum(M, guess):
     disc = RadialSpringDisc(**DISC)
     a, k, r, inertia = 0.5, 1.0, 1.0, 1.0
@@ -75,7 +75,7 @@ _amended_grad = jax.jit(jax.grad(lambda d, q: rj.amended_potential(d, q, 3.0), a
 def test_amended_stiffness_matches_hand_formula_and_autodiff_hessian():
     # K_M = k - a w^2 + 4 a^2 w^2 x^2 / (I + a x^2) for the radial disc (hand-derived Routhian).
     disc = RadialSpringDisc(**DISC)
-    for guess in ([-0.6], [-0.3], [1.5]):
+    for guess in ([-1.2], [-0.3], [1.5]):
         eq = rj.equilibrium(disc, momentum=3.0, guess=jnp.array(guess))
         x, w = float(eq.q[0]), float(eq.omega)
         hand = 1.0 - 0.5 * w**2 + 4 * 0.25 * w**2 * x**2 / (1.0 + 0.5 * x**2)
@@ -131,7 +131,7 @@ def test_grad_wrt_parameter_matches_central_differences():
 
     def disc_x(k):
         disc = RadialSpringDisc(I=1.0, m=1.0, m1=1.0, k=k, r=1.0)
-        return rj.equilibrium(disc, momentum=3.0, guess=jnp.array([-0.6])).q[0]
+        return rj.equilibrium(disc, momentum=3.0, guess=jnp.array([-1.2])).q[0]
 
     gk = jax.jit(jax.grad(disc_x))(1.0)
     np.testing.assert_allclose(gk, (disc_x(1.0 + h) - disc_x(1.0 - h)) / (2 * h), rtol=1e-7)

@@ -1,0 +1,188 @@
+"""Result types of :func:`rotjax.continuation`: branches, special points and the diagram, with
+conversion to plain arrays/dicts and plotting (matplotlib)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+STABILITY_LABELS = ("stable", "unstable", "linearly_stable")
+_LINESTYLES = {"stable": "-", "unstable": "--", "linearly_stable": ":"}
+_MARKERS = {"fold": "o", "branch_point": "s", "degenerate": "*"}
+
+
+@dataclasses.dataclass(frozen=True)
+class SpecialPoint:
+    """A fold, branch point or degenerate point located on a branch.
+
+    ``kind``: ``'fold'`` (the parameter is extremal along the branch), ``'branch_point'`` (two
+    branches cross; ``detail`` ``'pitchfork'`` or ``'transcritical'``) or ``'degenerate'`` (the
+    stiffness has a zero eigenvalue of multiplicity ``multiplicity`` >= 2; ``detail`` is
+    ``'family'`` when equilibria were found in every direction of its null space, i.e. a
+    continuous (symmetry) family of equilibria emanates from it, whose members found nearby are
+    in ``family``). ``parameter`` is the continuation parameter (``omega`` or ``momentum``),
+    ``branch`` the index of the branch it was found on, ``branches`` every branch through it.
+    """
+
+    kind: str
+    parameter: float
+    omega: float
+    momentum: float
+    q: np.ndarray
+    multiplicity: int = 1
+    detail: str = ""
+    branch: int = 0
+    branches: tuple = ()
+    family: np.ndarray | None = None
+
+    def to_dict(self) -> dict:
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d["q"] = np.asarray(self.q).tolist()
+        d["branches"] = list(self.branches)
+        d["family"] = None if self.family is None else np.asarray(self.family).tolist()
+        return d
+
+
+@dataclasses.dataclass(frozen=True)
+class Branch:
+    """One branch of relative equilibria, as arrays along it (``N`` points).
+
+    ``parameter`` (N,), ``omega`` (N,), ``momentum`` (N,) (``dL/domega``; ``nan`` for spatial
+    models), ``q`` (N, n), ``stability`` (N,) labels ``'stable' | 'unstable' |
+    'linearly_stable'``, ``stability_code`` (N,) ints (0, 1, 2), ``eigenvalues`` (N, 2n) complex
+    spectrum of the linearisation, ``stiffness_eigenvalues`` (N, n) eigenvalues of the stiffness
+    (Hessian of the effective potential; of the amended potential at fixed momentum),
+    ``special`` (N,) index into ``Diagram.special_points`` or -1, ``origin`` how it was started
+    (``'start'`` or ``'switch'`` at a special point) and ``ends`` why each end stopped.
+    """
+
+    parameter: np.ndarray
+    omega: np.ndarray
+    momentum: np.ndarray
+    q: np.ndarray
+    stability: np.ndarray
+    stability_code: np.ndarray
+    eigenvalues: np.ndarray
+    stiffness_eigenvalues: np.ndarray
+    special: np.ndarray
+    origin: str = "start"
+    ends: tuple = ()
+
+    def __len__(self) -> int:
+        return int(self.parameter.shape[0])
+
+    def to_dict(self) -> dict:
+        d = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, np.ndarray):
+                if np.iscomplexobj(v):
+                    d[f.name + "_real"] = v.real.tolist()
+                    d[f.name + "_imag"] = v.imag.tolist()
+                else:
+                    d[f.name] = v.tolist()
+            else:
+                d[f.name] = list(v) if isinstance(v, tuple) else v
+        return d
+
+
+@dataclasses.dataclass(frozen=True)
+class Diagram:
+    """Bifurcation diagram: ``branches`` (tuple of :class:`Branch`), ``special_points`` (tuple of
+    :class:`SpecialPoint`), ``parameter_name`` (``'omega'`` or ``'momentum'``), ``bounds`` the
+    parameter range and ``stats`` (numbers of solves, timings)."""
+
+    branches: tuple
+    special_points: tuple
+    parameter_name: str
+    bounds: tuple
+    stats: dict = dataclasses.field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {
+            "parameter_name": self.parameter_name,
+            "bounds": list(self.bounds),
+            "branches": [b.to_dict() for b in self.branches],
+            "special_points": [p.to_dict() for p in self.special_points],
+            "stats": dict(self.stats),
+        }
+
+    def arrays(self) -> dict:
+        """All branches concatenated: ``parameter``, ``omega``, ``momentum``, ``q``,
+        ``stability_code`` and ``branch`` (the branch index of each point)."""
+        cat = lambda name: np.concatenate([getattr(b, name) for b in self.branches])
+        return {
+            "parameter": cat("parameter"),
+            "omega": cat("omega"),
+            "momentum": cat("momentum"),
+            "q": cat("q"),
+            "stability_code": cat("stability_code"),
+            "branch": np.concatenate([np.full(len(b), i) for i, b in enumerate(self.branches)]),
+        }
+
+    def points_at(self, value: float) -> list:
+        """Equilibria at parameter ``value``, interpolated linearly along every branch crossing
+        it: a list of ``(branch index, q, omega)``."""
+        out = []
+        for i, b in enumerate(self.branches):
+            s = b.parameter - value
+            for j in np.nonzero(np.sign(s[:-1]) * np.sign(s[1:]) <= 0)[0]:
+                if s[j] == s[j + 1]:
+                    continue
+                if s[j + 1] == 0 and j + 2 < len(s) and np.sign(s[j]) * np.sign(s[j + 2]) > 0:
+                    continue  # touches the level without crossing it
+                if s[j] == 0 and j > 0:
+                    continue  # counted with the previous segment
+                t = s[j] / (s[j] - s[j + 1])
+                q = (1 - t) * b.q[j] + t * b.q[j + 1]
+                w = (1 - t) * b.omega[j] + t * b.omega[j + 1]
+                out.append((i, q, w))
+        return out
+
+    def plot(self, coords=None, *, ax=None, labels=None):
+        """Plot every branch against the parameter: one panel per entry of ``coords`` (integers
+        index ``q``; ``'omega'``/``'momentum'`` those quantities; default: every ``q`` component,
+        plus ``'omega'`` when continued in momentum). Stable solid, unstable dashed,
+        linearly-stable-only dotted; folds ``o``, branch points ``s``, degenerate points ``*``.
+        Returns the matplotlib figure."""
+        import matplotlib.pyplot as plt
+
+        n = self.branches[0].q.shape[1] if self.branches else 0
+        if coords is None:
+            coords = list(range(n)) + (["omega"] if self.parameter_name == "momentum" else [])
+        if ax is None:
+            fig, axes = plt.subplots(1, len(coords), figsize=(4.2 * len(coords), 3.6), squeeze=False)
+            axes = axes[0]
+        else:
+            axes = np.atleast_1d(ax)
+            fig = axes[0].figure
+        names = labels or [f"q[{c}]" if isinstance(c, int) else c for c in coords]
+        colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+
+        def values(obj, c):
+            if isinstance(c, int):
+                return np.asarray(obj.q)[..., c]
+            return np.asarray(getattr(obj, c))
+
+        for a, c, name in zip(axes, coords, names):
+            for i, b in enumerate(self.branches):
+                y = values(b, c)
+                code = b.stability_code
+                start = 0
+                for j in range(1, len(b) + 1):
+                    if j == len(b) or code[j] != code[start]:
+                        stop = min(j + 1, len(b))
+                        a.plot(b.parameter[start:stop], y[start:stop], _LINESTYLES[STABILITY_LABELS[code[start]]],
+                               color=colors[i % len(colors)], lw=1.6)
+                        start = j
+            for p in self.special_points:
+                a.plot(p.parameter, values(p, c), _MARKERS.get(p.kind, "x"), color="k", ms=6, mfc="none")
+            a.set(xlabel=self.parameter_name, ylabel=name)
+        from matplotlib.lines import Line2D
+
+        handles = [Line2D([], [], ls=ls, color="k", label=lab) for lab, ls in _LINESTYLES.items()]
+        handles += [Line2D([], [], ls="", marker=m, color="k", mfc="none", label=k) for k, m in _MARKERS.items()]
+        axes[-1].legend(handles=handles, fontsize=7, loc="best")
+        fig.tight_layout()
+        return fig
