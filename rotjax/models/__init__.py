@@ -1,5 +1,6 @@
 """The model zoo: one file per family."""
 
+from .beam import EulerBernoulliBeam, ExactBeam, NoShearBeam
 from .chain import PlanarChain, UniversalJointChain
 from .hub import Hub
 from .inextensible import InextensibleBeam
@@ -11,9 +12,12 @@ from .rigid_body import RigidBodySpringMass
 
 __all__ = [
     "BeadOnHoop",
+    "EulerBernoulliBeam",
+    "ExactBeam",
     "Hub",
     "InextensibleBeam",
     "LongitudinalRod",
+    "NoShearBeam",
     "PlanarChain",
     "PlanarPendulum",
     "RadialSpringDisc",

@@ -20,6 +20,9 @@ Building blocks
   slope of a Hermite field). The state vector holds the remaining ``n_free`` dofs.
 * :func:`points` -- physical quadrature points ``x`` ``(n, k)`` and weights ``w`` ``(n, k)`` (the
   Jacobian ``h/2`` included), so that :math:`\int_0^l f\,dx \approx \sum f(x)\,w`.
+* :func:`kinetic_energy` -- the kinetic energy of a discretised continuum on a hub, from a
+  function mapping the state to body-frame positions (and cross-section angles) at quadrature
+  points: velocities by forward-mode autodiff, the hub terms by :meth:`Hub.kinetic_energy`.
 
 Example (a clamped-free rod, energy :math:`\tfrac12\int EA\,u_x^2`)::
 
@@ -34,6 +37,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -86,6 +90,11 @@ class Lagrange:
         e = np.arange(n)[:, None] * self.order
         return e + np.arange(self.order + 1)[None, :]
 
+    @property
+    def stride(self) -> int:
+        """Global-index offset between consecutive elements."""
+        return self.order
+
     def local_scale(self, h):
         """Multiplier of the gathered element dofs before contraction with the tables."""
         return None
@@ -125,11 +134,12 @@ class Hermite:
     def connectivity(self, n: int) -> np.ndarray:
         return 2 * np.arange(n)[:, None] + np.arange(4)[None, :]
 
+    stride = 2
+
     def local_scale(self, h):
         # reference shape functions multiply d w / d xi = (h / 2) w'
         half = h / 2
-        one = jnp.ones_like(half)
-        return jnp.stack([one, half, one, half])
+        return (1.0, half, 1.0, half)
 
     def value_dofs(self, n: int) -> np.ndarray:
         return 2 * np.arange(n + 1)
@@ -179,13 +189,18 @@ class Space:
         xi = np.asarray(xi, dtype=float)
         tab = self.element.tables(xi, max(derivs))
         h = jnp.asarray(length, dtype=free.dtype) / self.n
-        local = self.full(free)[self.element.connectivity(self.n)]  # (n, n_local)
+        full = self.full(free)
+        stride = self.element.stride
+        # element dof j of every element is a strided slice (cheaper to differentiate and compile
+        # than a gather with the connectivity table)
+        local = [full[..., j : j + stride * (self.n - 1) + 1 : stride] for j in range(self.element.n_local)]
         scale = self.element.local_scale(h)
         if scale is not None:
-            local = local * scale
+            local = [u * s for u, s in zip(local, scale)]
         out = []
         for d in derivs:
-            vals = local @ jnp.asarray(tab[d].T, dtype=free.dtype)  # (n, len(xi))
+            t = jnp.asarray(tab[d], dtype=free.dtype)  # (len(xi), n_local)
+            vals = sum(u[..., :, None] * t[:, j] for j, u in enumerate(local))  # (..., n, len(xi))
             out.append(vals * (2.0 / h) ** d if d else vals)
         return tuple(out)
 
@@ -237,4 +252,26 @@ def rule(k: int, n: int, length):
     return xi, points(n, length, xi), weights(n, length, wq)
 
 
-__all__ = ["Hermite", "Lagrange", "Space", "gauss_legendre", "points", "rule", "weights"]
+def kinetic_energy(hub, kinematics, q, qdot, omega, dm, dj=None):
+    r"""Kinetic energy of a hub carrying a discretised continuum.
+
+    ``kinematics(q)`` returns the body-frame positions ``r`` ``(N, 2)`` of the mass points (relative
+    to the beam root) and, if ``dj`` is given, the cross-section angles ``alpha`` ``(N,)``:
+    ``(r, alpha)``; otherwise just ``r``. ``dm`` ``(N,)`` are the point masses (``rhoA * w``),
+    ``dj`` ``(N,)`` the rotary inertias (``rhoI * w``). Returns
+
+    .. math:: T = T_\mathrm{hub}(r, \dot r, dm, \omega)
+              + \tfrac12\sum_k dj_k(\dot\alpha_k + \omega)^2
+
+    with :math:`\dot r, \dot\alpha` the directional derivatives of ``kinematics`` along ``qdot``.
+    """
+    primal, tangent = jax.jvp(kinematics, (q,), (qdot,))
+    if dj is None:
+        return hub.kinetic_energy(primal, tangent, dm, omega)
+    (r, alpha), (rdot, alphadot) = primal, tangent
+    del alpha
+    t = hub.kinetic_energy(r, rdot, dm, omega)
+    return t + 0.5 * jnp.sum(dj * (alphadot + omega) ** 2)
+
+
+__all__ = ["Hermite", "Lagrange", "Space", "gauss_legendre", "kinetic_energy", "points", "rule", "weights"]
