@@ -73,7 +73,9 @@ def _info(model, axis, u, t_ref, kind):
             mom = jnp.array(jnp.nan, u.dtype)
     else:
         mom = u[-1]
-    return _Info(u, t, det, t[-1], kev, li.eigenvalues(), lin.stability_code(li), mom,
+    lam = jnp.linalg.eigvals(li.state_matrix())  # the full 2n spectrum, as computed
+    lam = lam[jnp.lexsort((jnp.real(lam), jnp.imag(lam)))]
+    return _Info(u, t, det, t[-1], kev, lam, lin.stability_code(li), mom,
                  jnp.linalg.norm(fun(u)), jnp.array(True), jnp.array(0))
 
 

@@ -118,13 +118,14 @@ class _Builder:
             if k is None:
                 k = len(self.sps)
                 lam, omega, mom, q = self._fields(p.u, p.mom)
-                detail, family = "", None
+                detail, family, family_par = "", None, None
                 if kind == "degenerate":
                     detail, family = self.tr.probe_family(p)
                     if family is not None:
-                        family = family[:, : self.nq]
+                        family, family_par = family[:, : self.nq], family[:, -1]
                 self.sps.append(dict(kind=kind, parameter=lam, omega=omega, momentum=mom, q=q,
-                                     multiplicity=mult, detail=detail, branch=bid, family=family, pt=p))
+                                     multiplicity=mult, detail=detail, branch=bid, family=family,
+                                     family_parameter=family_par, pt=p))
                 self.sp_u.append(p.u.copy())
                 self.sp_tangents.append([])
                 self.sp_branches.append([])
@@ -228,7 +229,8 @@ class _Builder:
         sps = tuple(
             SpecialPoint(kind=s["kind"], parameter=s["parameter"], omega=s["omega"], momentum=s["momentum"],
                          q=s["q"], multiplicity=s["multiplicity"], detail=s["detail"], branch=s["branch"],
-                         branches=tuple(self.sp_branches[k]), family=s["family"])
+                         branches=tuple(self.sp_branches[k]), family=s["family"],
+                         family_parameter=s["family_parameter"])
             for k, s in enumerate(self.sps)
         )
         return Diagram(tuple(self.branches), sps, name, (self.lo, self.hi), stats)

@@ -20,8 +20,9 @@ class SpecialPoint:
     branches cross; ``detail`` ``'pitchfork'`` or ``'transcritical'``) or ``'degenerate'`` (the
     stiffness has a zero eigenvalue of multiplicity ``multiplicity`` >= 2; ``detail`` is
     ``'family'`` when equilibria were found in every direction of its null space, i.e. a
-    continuous (symmetry) family of equilibria emanates from it, whose members found nearby are
-    in ``family``). ``parameter`` is the continuation parameter (``omega`` or ``momentum``),
+    continuous (symmetry) family of equilibria emanates from it; members found nearby, one per
+    direction of the null plane, are ``family`` (q, shape (k, n)) at parameter values
+    ``family_parameter`` (k,)). ``parameter`` is the continuation parameter (``omega`` or ``momentum``),
     ``branch`` the index of the branch it was found on, ``branches`` every branch through it.
     """
 
@@ -35,12 +36,14 @@ class SpecialPoint:
     branch: int = 0
     branches: tuple = ()
     family: np.ndarray | None = None
+    family_parameter: np.ndarray | None = None
 
     def to_dict(self) -> dict:
         d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         d["q"] = np.asarray(self.q).tolist()
         d["branches"] = list(self.branches)
-        d["family"] = None if self.family is None else np.asarray(self.family).tolist()
+        for name in ("family", "family_parameter"):
+            d[name] = None if d[name] is None else np.asarray(d[name]).tolist()
         return d
 
 
