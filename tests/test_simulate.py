@@ -1,0 +1,492 @@
+"""Time simulation (rj.simulate) against independent references.
+
+References: the paper's equations written by hand here (with the typos of docs/paper-notes.md
+corrected) and integrated by diffrax with a different solver at tighter tolerances; closed forms
+(rotation angle of the spin-up profile, precession rate of Example 2.1 with I2 = I3); conservation
+laws; the dissipation identity integrated by Simpson's rule; central finite differences.
+
+Compile time dominates: every test of one model shares one compiled solve (same model structure,
+solver, number of save times; parameters, tolerances and time spans are traced values).
+"""
+
+from __future__ import annotations
+
+import math
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+import rotjax as rj
+from rotjax._model import AbstractModel
+
+models = rj.models
+
+
+# --------------------------------------------------------------------------------------------
+# Independent references, written by hand.
+
+
+def example_2_1_rhs(p):
+    """Example 2.1, equations (10) with the corrections of docs/paper-notes.md (m kept)."""
+    I1, I2, I3, k, x0, c, m = p
+
+    def f(t, y, args):
+        x, xd, w1, w2, w3 = y
+        i2, i3 = I2 + m * x**2, I3 + m * x**2
+        # d/dt (I(x) w) = I(x) w x w, with dI/dt = diag(0, 2 m x xd, 2 m x xd)
+        w1d = (i2 - i3) * w2 * w3 / I1
+        w2d = ((i3 - I1) * w3 * w1 - 2 * m * x * xd * w2) / i2
+        w3d = ((I1 - i2) * w1 * w2 - 2 * m * x * xd * w3) / i3
+        xdd = (m * x * (w2**2 + w3**2) - k * (x - x0) - c * xd) / m
+        return jnp.stack([xd, xdd, w1d, w2d, w3d])
+
+    return f
+
+
+def reference_solve(f, ts, y0):
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(f), diffrax.Dopri8(), ts[0], ts[-1], None, y0,
+        saveat=diffrax.SaveAt(ts=ts),
+        stepsize_controller=diffrax.PIDController(rtol=1e-13, atol=1e-13), max_steps=200_000,
+    )
+    return np.asarray(sol.ys)
+
+
+def spinup(os_, ts_):
+    """The spin-up profile omega(t) = (Os/Ts)(t - (Ts/2pi) sin(2pi t/Ts)) for t < Ts, then Os."""
+
+    def omega(t):
+        ramp = os_ / ts_ * (t - ts_ / (2 * jnp.pi) * jnp.sin(2 * jnp.pi * t / ts_))
+        return jnp.where(t < ts_, ramp, os_)
+
+    return omega
+
+
+def spinup_angle(t, os_, ts_):
+    """Closed-form integral of :func:`spinup`."""
+    t = np.asarray(t)
+    tt = np.minimum(t, ts_)
+    ramp = os_ / ts_ * (tt**2 / 2 + (ts_ / (2 * np.pi)) ** 2 * (np.cos(2 * np.pi * tt / ts_) - 1))
+    return ramp + os_ * np.maximum(t - ts_, 0.0)
+
+
+def simpson_cumulative(y, h):
+    """Cumulative composite Simpson integral at the even nodes 0, 2, 4, ... of equally spaced y."""
+    pieces = h / 3 * (y[0:-2:2] + 4 * y[1:-1:2] + y[2::2])
+    return np.concatenate([[0.0], np.cumsum(pieces)])
+
+
+class FreeMassBody(AbstractModel):
+    r"""Test model for Theorem 2.2: a rigid body (principal moments ``inertia``) turning freely
+    about its fixed centre of mass, carrying a point mass ``m`` on an isotropic damped spring at
+    body position ``r0 + q`` (``q`` in R^3: no internal constraint, unlike Example 2.1).
+    :math:`L = \tfrac12\omega^T I\omega + \tfrac12 m|\dot q + \omega\times(r_0 + q)|^2 - \tfrac12 k|q|^2`."""
+
+    spatial = True
+    inertia: jax.Array
+    r0: jax.Array
+    m: jax.Array
+    k: jax.Array
+    c: jax.Array
+
+    def lagrangian(self, q, qdot, omega):
+        v = qdot + jnp.cross(omega, self.r0 + q)
+        return 0.5 * omega @ (self.inertia * omega) + 0.5 * self.m * v @ v - 0.5 * self.k * q @ q
+
+    def dissipation(self, q, qdot):
+        return 0.5 * self.c * qdot @ qdot
+
+    def undeformed(self):
+        return jnp.zeros(3, dtype=self.inertia.dtype)
+
+    def inertia_tensor(self, q):
+        r = self.r0 + q
+        return jnp.diag(self.inertia) + self.m * (r @ r * jnp.eye(3) - jnp.outer(r, r))
+
+
+def parallel_residual(inertia, omega):
+    """|I w x w| / (|I w| |w|): zero iff w is an eigenvector of I."""
+    iw = inertia @ omega
+    return float(jnp.linalg.norm(jnp.cross(iw, omega)) / (jnp.linalg.norm(iw) * jnp.linalg.norm(omega)))
+
+
+# --------------------------------------------------------------------------------------------
+# Example 2.1 with the default solver: one compiled solve (2001 save times) for all these tests.
+
+N_EX = 2001
+N_LONG = 16001
+X0 = jnp.array([1.0])
+XD0 = jnp.array([0.0])
+W0 = jnp.array([1.0, 0.3, 0.2])
+
+
+def body(I1=4.0, I2=2.0, I3=1.5, k=0.8, x0=1.0, c=0.2, m=1.0):
+    return models.RigidBodySpringMass(I1=I1, I2=I2, I3=I3, k=k, x0=x0, c=c, m=m)
+
+
+def run_example(b, t1, omega0_=W0, **kw):
+    ts = jnp.linspace(0.0, t1, N_EX)
+    return rj.simulate(b, ts, X0, XD0, rotation="free", omega0=omega0_, **kw)
+
+
+def test_example_2_1_matches_hand_written_equations():
+    """Damped, I2 != I3, m != 1: the autodiff equations integrated by the default solver (Kvaerno5)
+    agree with hand-written (10) integrated by Dopri8 at rtol 1e-13."""
+    b = body(m=1.3)
+    sol = run_example(b, 20.0, rtol=1e-11, atol=1e-12)
+    assert sol.success and sol.rotation == "free"
+    assert sol.q.shape == (N_EX, 1) and sol.omega.shape == (N_EX, 3) and sol.theta is None
+    ref = reference_solve(example_2_1_rhs((4.0, 2.0, 1.5, 0.8, 1.0, 0.2, 1.3)), sol.ts, jnp.array([1.0, 0.0, 1.0, 0.3, 0.2]))
+    ours = np.concatenate([sol.q, sol.qdot, sol.omega], axis=1)
+    assert np.max(np.abs(ours - ref)) < 1e-8
+    # omega_dot reported from the equations of motion matches the hand-written right-hand side
+    rhs = jax.vmap(lambda y: example_2_1_rhs((4.0, 2.0, 1.5, 0.8, 1.0, 0.2, 1.3))(0.0, y, None))(jnp.asarray(ours))
+    assert np.max(np.abs(sol.omega_dot - rhs[:, 2:])) < 1e-10
+
+
+def test_example_2_1_undamped_conserves_energy_and_momentum_norm():
+    """c = 0: total energy and |I(x) omega| conserved. Default Kvaerno5, rtol 1e-8, atol 1e-10:
+    relative drift < 2e-7 over 100 time units (measured ~1e-8); tightening to 1e-11/1e-13 shrinks it
+    below 1e-9."""
+    drifts = {}
+    for rtol, atol in [(1e-8, 1e-10), (1e-11, 1e-13)]:
+        sol = run_example(body(c=0.0), 100.0, rtol=rtol, atol=atol)
+        e = np.asarray(sol.energy)
+        mnorm = np.linalg.norm(np.asarray(sol.momentum), axis=1)
+        drifts[rtol] = (np.max(np.abs(e - e[0])) / abs(e[0]), np.max(np.abs(mnorm - mnorm[0])) / mnorm[0])
+    assert max(drifts[1e-8]) < 2e-7
+    assert max(drifts[1e-11]) < 1e-9
+    assert max(drifts[1e-11]) < max(drifts[1e-8])
+
+
+def test_example_2_1_dissipation_identity():
+    """E(t) - E(0) = -int_0^t c xdot^2 (paper: dE/dt = -c xdot^2), integral by Simpson's rule."""
+    b = body(c=0.3)
+    sol = run_example(b, 20.0, rtol=1e-11, atol=1e-12)
+    e = np.asarray(sol.energy)
+    h = float(sol.ts[1] - sol.ts[0])
+    dissipated = simpson_cumulative(0.3 * np.asarray(sol.qdot[:, 0]) ** 2, h)
+    change = e[::2] - e[0]
+    assert abs(change[-1]) > 1e-3  # the identity is not trivially satisfied
+    assert np.max(np.abs(change + dissipated)) < 1e-8 * abs(e[0])
+
+
+def test_example_2_1_precession_when_I2_equals_I3():
+    """I2 = I3, c > 0: omega1 stays constant, x -> x_inf with k (x - x0) = x a^2, and (omega2, omega3)
+    -> a (cos b(t - t0), sin b(t - t0)) at constant amplitude a, with
+    b = (I1 - I2 - x^2) / (I2 + x^2) omega1 (derived from (10) with the denominators I2 + x^2)."""
+    I1, I2, k, x0 = 4.0, 2.0, 0.8, 1.0
+    sol = run_example(body(I1=I1, I2=I2, I3=I2, k=k, x0=x0, c=0.2), 200.0)
+    w = np.asarray(sol.omega)
+    x = np.asarray(sol.q[:, 0])
+    t = np.asarray(sol.ts)
+    assert np.ptp(w[:, 0]) < 1e-12
+    late = t > 150.0
+    a = np.hypot(w[late, 1], w[late, 2])
+    assert np.ptp(a) / a.mean() < 1e-7  # constant amplitude ...
+    assert a.mean() > 0.1  # ... and not decaying to a pure rotation
+    x_inf = x[late].mean()
+    assert np.ptp(x[late]) < 1e-7
+    assert abs(k * (x_inf - x0) - x_inf * a.mean() ** 2) < 1e-8
+    phase = np.unwrap(np.arctan2(w[late, 2], w[late, 1]))
+    b_fit, _ = np.polyfit(t[late], phase, 1)
+    b = (I1 - I2 - x_inf**2) / (I2 + x_inf**2) * w[0, 0]
+    assert abs(b_fit - b) < 1e-8 * abs(b)
+    # the paper's printed denominators I2 (1 + x^2) give a different rate: the test can tell
+    b_printed = (I1 - I2 - x_inf**2) / (I2 * (1 + x_inf**2)) * w[0, 0]
+    assert abs(b_fit - b_printed) > 1e-2 * abs(b)
+
+
+def test_example_2_1_tends_to_steady_rotation_algebraically():
+    """I2 != I3, c > 0: omega -> omega_inf along the principal axis of I(x_inf) with the largest
+    moment (here e1, I1 = 4 > I2 + x0^2 = 3). The approach is algebraic: the spring is forced only
+    by omega2^2 + omega3^2, quadratic in the nutation amplitude eps, so dE/dt ~ -eps^4 while
+    E - E_inf ~ eps^2, giving E - E_inf ~ 1/t and eps ~ t^(-1/2). Measured with Tsit5 (the model is
+    not stiff) over t in [0, 8000]: the fitted exponents are -1 and -1/2."""
+    I1 = 4.0
+    b = body(I1=I1, I2=2.0, I3=1.5, k=0.8, c=0.2)
+    ts = jnp.linspace(0.0, 8000.0, N_LONG)
+    sol = rj.simulate(b, ts, X0, XD0, rotation="free", omega0=W0, solver=diffrax.Tsit5(), max_steps=200_000)
+    t = np.asarray(sol.ts)
+    w = np.asarray(sol.omega)
+    inertia = jax.vmap(b.inertia)(sol.q)
+    iw = np.einsum("nij,nj->ni", inertia, w)
+    resid = np.linalg.norm(np.cross(iw, w), axis=1) / (np.linalg.norm(iw, axis=1) * np.linalg.norm(w, axis=1))
+    m_norm = np.linalg.norm(np.asarray(sol.momentum[0]))
+    e_excess = np.asarray(sol.energy) - m_norm**2 / (2 * I1)  # E_inf: rotation about e1 at x = x0
+    assert np.all(e_excess[1:] > 0)
+    windows = resid[1:].reshape(16, 1000).max(axis=1)[1:]  # window maxima over nutation periods
+    t_win = t[1:].reshape(16, 1000).mean(axis=1)[1:]
+    assert np.all(np.diff(windows) < 0)
+    late = t >= 4000.0
+    slope_e = np.polyfit(np.log(t[late]), np.log(e_excess[late]), 1)[0]
+    slope_r = np.polyfit(np.log(t_win[t_win > 4000]), np.log(windows[t_win > 4000]), 1)[0]
+    assert abs(slope_e + 1.0) < 0.1
+    assert abs(slope_r + 0.5) < 0.1
+    assert windows[-1] < 0.03 and windows[-1] < windows[0] / 2
+    # the rotation axis tends to e1 and omega_dot -> 0, both with envelopes ~ t^(-1/2)
+    tilt = (np.linalg.norm(w[:, 1:], axis=1) / np.linalg.norm(w, axis=1))[1:].reshape(16, 1000).max(axis=1)[1:]
+    wdot = np.linalg.norm(np.asarray(sol.omega_dot), axis=1)[1:].reshape(16, 1000).max(axis=1)[1:]
+    for env in (tilt, wdot):
+        assert np.all(np.diff(env) < 0)
+        assert abs(np.polyfit(np.log(t_win[t_win > 4000]), np.log(env[t_win > 4000]), 1)[0] + 0.5) < 0.1
+    assert tilt[-1] < 0.05 and wdot[-1] < 0.025
+
+
+# --------------------------------------------------------------------------------------------
+# Theorem 2.2: no internal constraint -> the final omega is an eigenvector of the final inertia.
+
+
+@pytest.mark.parametrize("moments", [(4.0, 2.0, 1.5), (4.0, 2.0, 2.0)], ids=["I2>I3", "I2=I3"])
+def test_theorem_2_2_unconstrained_body_tends_to_principal_rotation(moments):
+    """A point mass on an isotropic damped spring (3 dof, generic rest position): omega -> constant,
+    an eigenvector of I(q_inf), even with I2 = I3 where Example 2.1 (mass constrained to a line)
+    precesses instead. Angular momentum norm conserved throughout."""
+    b = FreeMassBody(jnp.array(moments), jnp.array([0.3, 0.8, 0.4]), jnp.array(1.0), jnp.array(2.0), jnp.array(1.0))
+    ts = jnp.linspace(0.0, 400.0, 401)
+    sol = rj.simulate(b, ts, jnp.zeros(3), jnp.zeros(3), rotation="free", omega0=W0, rtol=1e-10, atol=1e-12)
+    w_inf = sol.omega[-1]
+    assert parallel_residual(b.inertia_tensor(sol.q[-1]), w_inf) < 1e-7
+    assert float(jnp.linalg.norm(sol.omega_dot[-1])) < 1e-7
+    assert float(jnp.max(jnp.abs(sol.omega[-20:] - w_inf))) < 1e-6
+    assert float(jnp.linalg.norm(sol.qdot[-1])) < 1e-7
+    # it is not trivially so at the start
+    assert parallel_residual(b.inertia_tensor(sol.q[0]), sol.omega[0]) > 0.05
+    m = np.linalg.norm(np.asarray(sol.momentum), axis=1)
+    assert np.ptp(m) / m[0] < 1e-8
+
+
+# --------------------------------------------------------------------------------------------
+# Prescribed rotation.
+
+
+def test_prescribed_spinup_matches_hand_equations_and_angle():
+    """Transverse spring disc driven by the spin-up profile: omega_dot enters the equations
+    (alpha (y'' + omega_dot r) - alpha omega^2 y + k y + c y' = 0, by hand); theta is the closed-form
+    integral of omega(t)."""
+    disc = models.TransverseSpringDisc(I=1.0, m=2.0, m1=1.0, k=3.0, r=0.7, c=0.1)
+    alpha = 2.0 / 3.0
+    os_, ts_ = 1.5, 5.0
+    om = spinup(os_, ts_)
+
+    def f(t, y, args):
+        w, wd = jax.jvp(om, (t,), (1.0,))
+        return jnp.stack([y[1], w**2 * y[0] - wd * 0.7 - (3.0 * y[0] + 0.1 * y[1]) / alpha])
+
+    ts = jnp.linspace(0.0, 12.0, 241)
+    sol = rj.simulate(disc, ts, jnp.array([0.05]), jnp.array([0.0]), omega=om, rtol=1e-11, atol=1e-12, theta0=0.25)
+    ref = reference_solve(f, ts, jnp.array([0.05, 0.0]))
+    assert np.max(np.abs(np.concatenate([sol.q, sol.qdot], axis=1) - ref)) < 1e-8
+    assert np.max(np.abs(np.asarray(sol.theta) - 0.25 - spinup_angle(ts, os_, ts_))) < 1e-9
+    assert np.allclose(sol.omega, jax.vmap(om)(ts)) and sol.omega_dot.shape == (241,)
+    wdot_exact = np.where(ts < ts_, os_ / ts_ * (1 - np.cos(2 * np.pi * np.asarray(ts) / ts_)), 0.0)
+    assert np.max(np.abs(np.asarray(sol.omega_dot) - wdot_exact)) < 1e-12
+
+
+@pytest.mark.parametrize(
+    "model, q0, qd0, omega",
+    [
+        (models.UniversalJointPendulum(Ix=1.0, Iy=0.8, Iz=0.05), [0.4, -0.3], [0.2, 0.5], 1.7),
+        pytest.param(
+            models.RigidBodySpringMass(I1=4.0, I2=2.0, I3=1.5, k=0.8, x0=1.0), [1.1], [0.3], [0.3, 0.6, 0.2],
+            marks=pytest.mark.slow,
+        ),
+    ],
+    ids=["universal_joint_pendulum", "rigid_body_spring_mass"],
+)
+def test_prescribed_constant_omega_conserves_jacobi_integral(model, q0, qd0, omega):
+    """Undamped, constant omega: the Jacobi integral is conserved (default Kvaerno5, rtol 1e-8,
+    atol 1e-10: relative drift < 1e-6 over 50 time units)."""
+    ts = jnp.linspace(0.0, 50.0, 501)
+    sol = rj.simulate(model, ts, jnp.array(q0), jnp.array(qd0), omega=jnp.array(omega))
+    e = np.asarray(sol.energy)
+    assert np.max(np.abs(e - e[0])) / abs(e[0]) < 1e-6
+    assert np.ptp(np.asarray(sol.q[:, 0])) > 0.1  # it moves
+
+
+def test_free_planar_disc_conserves_momentum_and_settles():
+    """Radial spring disc, free planar rotation: undamped, energy and dL/domega conserved; damped, it
+    settles to a relative equilibrium (29)-(30): (k - alpha omega^2) x = k r with the same momentum."""
+    I, m, m1, k, r = 1.0, 2.0, 1.0, 3.0, 0.7
+    alpha = m * m1 / (m + m1)
+    ts = jnp.linspace(0.0, 200.0, 401)
+    out = {}
+    for c in (0.0, 0.5):
+        disc = models.RadialSpringDisc(I=I, m=m, m1=m1, k=k, r=r, c=c)
+        out[c] = rj.simulate(disc, ts, jnp.array([1.0]), jnp.array([0.2]), rotation="free", omega0=1.2)
+    sol = out[0.0]
+    e, p = np.asarray(sol.energy), np.asarray(sol.momentum)
+    assert np.ptp(e) / e[0] < 1e-7 and np.ptp(p) / p[0] < 1e-7
+    assert sol.theta.shape == (401,) and float(sol.theta[-1]) > 100.0
+    # theta is the integral of omega (trapezoid on the saved omega: a loose, independent check)
+    h = float(ts[1] - ts[0])
+    trap = np.concatenate([[0.0], np.cumsum(h / 2 * (np.asarray(sol.omega)[1:] + np.asarray(sol.omega)[:-1]))])
+    assert np.max(np.abs(np.asarray(sol.theta) - trap)) < 1e-2
+    damped = out[0.5]
+    x, w = float(damped.q[-1, 0]), float(damped.omega[-1])
+    assert abs((k - alpha * w**2) * x - k * r) < 1e-7
+    assert abs(float(damped.momentum[-1]) - p[0]) < 1e-7 * p[0]  # same M: the damping is internal
+    assert abs((I + alpha * x**2) * w - p[0]) < 1e-7 * p[0]
+
+
+# --------------------------------------------------------------------------------------------
+# Gradients, vmap, jit, float32.
+
+
+def _final_state(params, adjoint=None):
+    k, c, w1 = params
+    b = models.RigidBodySpringMass(I1=4.0, I2=2.0, I3=1.5, k=k, x0=1.0, c=c)
+    kw = {} if adjoint is None else dict(adjoint=adjoint)
+    sol = run_example(b, 5.0, omega0_=jnp.stack([w1, 0.3, 0.2]), rtol=1e-12, atol=1e-13, **kw)
+    return jnp.concatenate([sol.q[-1], sol.omega[-1]])
+
+
+def _central_differences(f, p, h=1e-5):
+    return np.stack([(f(p + h * e) - f(p - h * e)) / (2 * h) for e in jnp.eye(p.shape[0])], axis=1)
+
+
+_P = jnp.array([0.8, 0.2, 1.0])
+
+
+def test_gradient_forward_mode_matches_central_differences():
+    """d(final x, omega)/d(k, c, omega0_1) by forward mode (diffrax.ForwardMode, default Kvaerno5)
+    vs central finite differences of the same solve (relative agreement < 1e-6)."""
+    jac = jax.jit(jax.jacfwd(lambda p: _final_state(p, diffrax.ForwardMode())))(_P)
+    fd = _central_differences(_final_state, _P)
+    assert np.max(np.abs(fd)) > 1e-2
+    assert np.max(np.abs(jac - fd)) < 1e-6 * np.max(np.abs(fd))
+
+
+@pytest.mark.slow
+def test_gradient_reverse_mode_matches_central_differences():
+    """The same by reverse mode (RecursiveCheckpointAdjoint, the default adjoint)."""
+    jac = jax.jit(jax.jacrev(_final_state))(_P)
+    fd = _central_differences(_final_state, _P)
+    assert np.max(np.abs(jac - fd)) < 1e-6 * np.max(np.abs(fd))
+
+
+_DISC = dict(I=1.0, m=2.0, m1=1.0, r=0.7, c=0.2)
+_TS_DISC = jnp.linspace(0.0, 10.0, 21)
+
+
+def _disc_run(k, max_steps=4096, throw=False, solver=diffrax.Tsit5()):
+    disc = models.RadialSpringDisc(k=k, **_DISC)
+    return rj.simulate(disc, _TS_DISC, jnp.array([1.0]), jnp.array([0.1]), rotation="free", omega0=1.2,
+                       solver=solver, max_steps=max_steps, throw=throw)
+
+
+def test_vmap_jit_and_status_as_data():
+    """Under jit + vmap over a parameter the runs match the unbatched ones; with throw=False a run
+    that hits max_steps is reported in the status (under jit too), not raised."""
+    ks = jnp.array([2.0, 3.0, 5.0])
+    batched = jax.jit(jax.vmap(_disc_run))(ks)
+    assert batched.q.shape == (3, 21, 1) and batched.theta.shape == (3, 21) and bool(jnp.all(batched.success))
+    single = _disc_run(ks[1])
+    assert np.max(np.abs(batched.q[1] - single.q)) < 1e-12
+    failed = jax.jit(lambda k: _disc_run(k, max_steps=3))(ks[0])
+    assert not bool(failed.success) and bool(failed.result == diffrax.RESULTS.max_steps_reached)
+
+
+def test_failure_raises_clear_error():
+    """throw=True: SimulationError (a RotjaxError) naming the cause, outside jit; under jit a
+    runtime error with the same wording; a non-finite state counts as a failure."""
+    sol = _disc_run(3.0, max_steps=3)
+    assert not bool(sol.success) and "maximum number of solver steps" in sol.message
+    with pytest.raises(rj.SimulationError, match="maximum number of solver steps.*max_steps=3"):
+        _disc_run(3.0, max_steps=3, throw=True)
+    assert issubclass(rj.SimulationError, rj.RotjaxError)
+    with pytest.raises(Exception, match="time integration failed"):
+        jax.jit(lambda k: _disc_run(k, max_steps=3, throw=True).q)(3.0)
+    # a fixed-step explicit Euler that blows up: never a silent NaN
+    kw = dict(solver=diffrax.Euler(), stepsize_controller=diffrax.ConstantStepSize(), dt0=0.9, max_steps=20_000)
+    disc = models.RadialSpringDisc(k=3.0, **_DISC)
+    args = (disc, jnp.linspace(0.0, 9000.0, 3), jnp.array([1.0]), jnp.array([0.1]))
+    sol = rj.simulate(*args, rotation="free", omega0=1.2, throw=False, **kw)
+    assert not bool(sol.finite) and not bool(sol.success) and "non-finite" in sol.message
+    with pytest.raises(rj.SimulationError, match="non-finite"):
+        rj.simulate(*args, rotation="free", omega0=1.2, **kw)
+
+
+def test_float32_accuracy_measured():
+    """Float32 state and parameters: the run stays float32; with the float32 default tolerances
+    (1e-5, 1e-7) the energy drift over 20 time units is < 1e-4 relative and omega agrees with
+    float64 to < 1e-3."""
+    f32 = jnp.float32
+    b32 = models.RigidBodySpringMass(I1=f32(4.0), I2=f32(2.0), I3=f32(1.5), k=f32(0.8), x0=f32(1.0), c=f32(0.0))
+    ts = jnp.linspace(0.0, 20.0, N_LONG, dtype=f32)
+    kw = dict(rotation="free", solver=diffrax.Tsit5(), max_steps=200_000)
+    sol = rj.simulate(b32, ts, X0.astype(f32), XD0.astype(f32), omega0=W0.astype(f32), **kw)
+    assert sol.q.dtype == jnp.float32 and sol.energy.dtype == jnp.float32 and sol.ts.dtype == jnp.float32
+    e = np.asarray(sol.energy, dtype=np.float64)
+    assert np.ptp(e) / e[0] < 1e-4
+    ref = rj.simulate(body(c=0.0), ts.astype(jnp.float64), X0, XD0, omega0=W0, rtol=1e-10, atol=1e-12, **kw)
+    assert np.max(np.abs(np.asarray(sol.omega, np.float64) - np.asarray(ref.omega))) < 1e-3
+
+
+# --------------------------------------------------------------------------------------------
+# Input validation: ValueErrors naming the parameter.
+
+_pend = models.UniversalJointPendulum(Ix=1.0, Iy=0.8, Iz=0.05)
+_ts = jnp.linspace(0.0, 1.0, 5)
+_q = jnp.zeros(2)
+
+
+def _bad_omega_function(t):
+    return math.sin(t)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(ts=jnp.zeros((2, 2))), "'ts'"),
+        (dict(ts=jnp.array([0.0])), "'ts'"),
+        (dict(ts=jnp.array([0.0, 1.0, 0.5])), "'ts' must be strictly increasing"),
+        (dict(ts=jnp.array([0.0, jnp.nan])), "'ts' must be finite"),
+        (dict(q0=jnp.array([0.0, jnp.nan])), "'q0' must be finite"),
+        (dict(qdot0=jnp.zeros(3)), "'qdot0' must have 2 entries"),
+        (dict(omega=None), "'omega'.*required"),
+        (dict(omega=jnp.zeros(3)), "'omega'.*scalar"),
+        (dict(omega=jnp.nan), "'omega' must be finite"),
+        (dict(omega=lambda t: jnp.zeros(2) * t), "'omega'.*must return a scalar"),
+        (dict(omega=_bad_omega_function), "'omega' must be a JAX-traceable function"),
+        (dict(omega=lambda t: jnp.nan * t), "'omega' must be finite"),
+        (dict(omega0=1.0), "'omega0' is for rotation='free'"),
+        (dict(rotation="fixed"), "'rotation'"),
+        (dict(rotation="free", omega=None), "'omega0'.*required"),
+        (dict(rotation="free"), "'omega' is for rotation='prescribed'"),
+        (dict(rtol=-1.0), "'rtol'"),
+        (dict(atol=jnp.inf), "'atol'"),
+        (dict(stepsize_controller=diffrax.PIDController(rtol=1e-6, atol=1e-8), rtol=1e-3), "'rtol'/'atol'"),
+        (dict(stepsize_controller=diffrax.ConstantStepSize()), "'dt0' is required"),
+        (dict(stepsize_controller="pid"), "'stepsize_controller'"),
+        (dict(solver="kvaerno5"), "'solver'"),
+        (dict(max_steps=0), "'max_steps'"),
+        (dict(dt0=-0.1), "'dt0'"),
+        (dict(theta0=jnp.zeros(2)), "'theta0'"),
+        (dict(adjoint="backsolve"), "'adjoint'"),
+    ],
+)
+def test_input_validation(kwargs, match):
+    kw = dict(ts=_ts, q0=_q, qdot0=_q, omega=1.0)
+    kw.update(kwargs)
+    ts, q0, qd0 = kw.pop("ts"), kw.pop("q0"), kw.pop("qdot0")
+    with pytest.raises(ValueError, match=match):
+        rj.simulate(_pend, ts, q0, qd0, **kw)
+
+
+def test_input_validation_spatial_and_model():
+    b = body()
+    with pytest.raises(ValueError, match="'omega0'.*3-vector"):
+        rj.simulate(b, _ts, X0, XD0, rotation="free", omega0=1.0)
+    with pytest.raises(ValueError, match="'omega0' must be finite"):
+        rj.simulate(b, _ts, X0, XD0, rotation="free", omega0=jnp.array([1.0, jnp.nan, 0.0]))
+    with pytest.raises(ValueError, match="'theta0' applies to planar models"):
+        rj.simulate(b, _ts, X0, XD0, rotation="free", omega0=W0, theta0=0.0)
+    with pytest.raises(ValueError, match="'omega'.*3-vector"):
+        rj.simulate(b, _ts, X0, XD0, omega=1.0)
+    with pytest.raises(ValueError, match="'model'"):
+        rj.simulate(object(), _ts, X0, XD0, omega=1.0)
