@@ -32,7 +32,6 @@ from ._diagram import Branch, Diagram, SpecialPoint  # noqa: E402
 from ._locality import Locality, locality  # noqa: E402
 from ._model import AbstractModel  # noqa: E402
 from ._simulate import SimulationError, Solution, simulate  # noqa: E402
-from ._simulate import SimulationError, Solution, simulate  # noqa: E402
 
 __version__ = "0.1.0"
 
@@ -62,9 +61,6 @@ __all__ = [
     "models",
     "momentum",
     "RotjaxError",
-    "SimulationError",
-    "simulate",
-    "Solution",
     "SimulationError",
     "simulate",
     "Solution",
