@@ -105,7 +105,7 @@ def _diff_matrix(nodes, w):
 
 @functools.lru_cache(maxsize=None)
 def spectral_tables(n: int, m: int):
-    """Reference tables on ``[-1, 1]`` for degree ``n`` and ``m`` Gauss points.
+    r"""Reference tables on ``[-1, 1]`` for degree ``n`` and ``m`` Gauss points.
 
     Returns ``(nodes, t, wq, E, Dx, S)``: LGL nodes ``(n + 1,)``; Gauss points and weights
     ``(m,)``; ``E`` ``(m, n + 1)`` interpolation to the Gauss points; ``Dx`` ``(m, n + 1)`` the
@@ -230,7 +230,7 @@ class InextensibleBeam(AbstractModel):
         return (jnp.asarray(nodes[1:], dtype=self._dtype()) + 1.0) * (self.length / 2)
 
     def _points(self, q):
-        """Mass points: positions ``r`` ``(N, 2)``, angles ``alpha`` ``(N,)``, weights ``dx`` ``(N,)``
+        r"""Mass points: positions ``r`` ``(N, 2)``, angles ``alpha`` ``(N,)``, weights ``dx`` ``(N,)``
         (so that :math:`\int f\,dx \approx \sum f\,dx`)."""
         dt = q.dtype
         if self.discretization == "chain":
@@ -278,7 +278,7 @@ class InextensibleBeam(AbstractModel):
         return jnp.zeros((self.n,), dtype=self._dtype())
 
     def locality_transform(self):
-        """Row transform of :func:`rotjax.locality`: the second difference of the link equations
+        r"""Row transform of :func:`rotjax.locality`: the second difference of the link equations
         (the discrete :math:`\partial_x^2` of the proof of Theorem 4.1), band half-width 2.
         Chain only: the spectral basis is global, so banding says nothing there."""
         if self.discretization != "chain":

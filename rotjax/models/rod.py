@@ -129,7 +129,7 @@ class LongitudinalRod(_OneField):
     :math:`\bar c_1` the rotation centre: the system's centre of mass (deformed beam included) for a
     floating hub, :math:`-R` for a hub pinned at distance ``radius`` ``R``. With
     :math:`k = \omega\sqrt{\rho/\mu_1}`, :math:`u_1 + x - \bar c_1 = -\bar c_1\cos kx
-    + \frac{1 + \bar c_1 k\sin kl}{k\cos kl}\sin kx`; the steady rotation rate varies continuously
+    + \frac{1 - \bar c_1 k\sin kl}{k\cos kl}\sin kx`; the steady rotation rate varies continuously
     with the angular momentum (Remark 3.4). Free longitudinal frequencies at rest:
     :math:`(2j - 1)\pi\sqrt{\mu_1/\rho}/(2l)`.
     """

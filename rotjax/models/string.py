@@ -26,7 +26,7 @@ from .inextensible import check_resolution
 
 
 def _sinc(z):
-    """:math:`\sin z / z`, with its Taylor polynomial near 0 so that every derivative is right."""
+    r""":math:`\sin z / z`, with its Taylor polynomial near 0 so that every derivative is right."""
     small = jnp.abs(z) < 0.1
     zs = jnp.where(small, 1.0, z)
     z2 = z * z
@@ -163,6 +163,7 @@ class RotatingString(AbstractModel):
 
     def dissipation(self, q, qdot):
         xi, _, w = _fe.rule(self.degree + 1, self.n, self.length.astype(qdot.dtype))
+        w = w.reshape(-1)
         m = self.n_interior
         z = jnp.zeros((1,), qdot.dtype)
         total = 0.0
@@ -172,7 +173,7 @@ class RotatingString(AbstractModel):
         return 0.5 * self.damping * total
 
     def undeformed(self):
-        """The straight string stretched uniformly between the supports, :math:`u_1 = (\sigma - 1)x`
+        r"""The straight string stretched uniformly between the supports, :math:`u_1 = (\sigma - 1)x`
         (the equilibrium at rest)."""
         x = self.nodes()
         return jnp.concatenate([(self.sigma - 1.0) * x, jnp.zeros_like(x)])
@@ -288,6 +289,7 @@ class RotatingString(AbstractModel):
             )
         return q
 
+    @eqx.filter_jit
     def discrete_transverse_stiffness(self, q):
         r"""``(x, c)``: the transverse stiffness :math:`\partial^2\mathcal V/\partial u_{2x}^2` of a
         state ``q`` (from autodiff of :meth:`energy_density`) at the ``degree``-point Gauss points
