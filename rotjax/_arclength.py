@@ -85,7 +85,6 @@ def _corrector(u, args):
     return jnp.concatenate([f, jnp.reshape(jnp.dot(normal, u - u_pred), (1,))])
 
 
-@eqx.filter_jit
 def _solve_point(model, axis, u_pred, normal, t_ref, kind, rtol, atol, max_steps):
     sol = optx.root_find(_corrector, optx.Newton(rtol=rtol, atol=atol), u_pred,
                          (model, axis, u_pred, normal, kind), max_steps=max_steps, throw=False)
@@ -93,6 +92,41 @@ def _solve_point(model, axis, u_pred, normal, t_ref, kind, rtol, atol, max_steps
     ok = (sol.result == optx.RESULTS.successful) & jnp.all(jnp.isfinite(sol.value))
     ok = ok & jnp.all(jnp.isfinite(info.t)) & jnp.isfinite(info.det) & jnp.all(jnp.isfinite(info.kev))
     return eqx.tree_at(lambda i: (i.ok, i.nsteps), info, (ok, sol.stats["num_steps"]))
+
+
+_PACKED = ("u", "t", "det", "fold", "kev", "spec_re", "spec_im", "code", "mom", "resid", "ok", "nsteps")
+
+
+def _pack(info):
+    """Everything about a point in one float vector: one device-to-host transfer per point."""
+    parts = [info.u, info.t, info.det, info.fold, info.kev, jnp.real(info.spec), jnp.imag(info.spec),
+             info.code, info.mom, info.resid, info.ok, info.nsteps]
+    return jnp.concatenate([jnp.ravel(jnp.asarray(p, info.u.dtype)) for p in parts])
+
+
+_KERNELS: dict = {}
+
+
+def _point_kernel(model, axis, kind, rtol, atol, max_steps):
+    """The jit-compiled point solver for this model's type and static structure (cached across
+    calls: parameter values are arguments, so a new model of the same type does not recompile),
+    and the model's array part to call it with."""
+    dyn, static = eqx.partition(model, eqx.is_array)
+    leaves, treedef = jax.tree_util.tree_flatten(static)
+    key = (treedef, tuple(leaves), axis is None, kind, rtol, atol, max_steps)
+    try:
+        fn = _KERNELS.get(key)
+    except TypeError:  # unhashable static fields: no caching across calls
+        key, fn = None, None
+    if fn is None:
+        def kernel(dyn_, axis_, u_pred, normal, t_ref):
+            return _pack(_solve_point(eqx.combine(dyn_, static), axis_, u_pred, normal, t_ref, kind,
+                                      rtol, atol, max_steps))
+
+        fn = jax.jit(kernel)
+        if key is not None:
+            _KERNELS[key] = fn
+    return fn, dyn
 
 
 @eqx.filter_jit
@@ -117,11 +151,13 @@ def _bp_directions(model, axis, u, t1, kind):
 
 
 @eqx.filter_jit
-def _family_probe(model, axis, u0, null, thetas, amp, kind, rtol, atol):
+def _family_probe(model, axis, u0, thetas, amp, kind):
     """Look for equilibria at amplitude ``amp`` in each direction ``theta`` of the null plane of
     ``F_x`` (the parameter free): an over-determined least-squares problem, consistent only if a
     continuous family of equilibria leaves ``u0``."""
     nx = u0.shape[0] - 1
+    fx = jax.jacfwd(lambda v: _residual(model, axis, v, kind))(u0)[:, :nx]
+    null = jnp.linalg.svd(fx)[2][-2:].T
 
     def one(theta):
         d = jnp.cos(theta) * null[:, 0] + jnp.sin(theta) * null[:, 1]
@@ -132,10 +168,12 @@ def _family_probe(model, axis, u0, null, thetas, amp, kind, rtol, atol):
             f = _residual(model, axis, u, kind)
             return jnp.concatenate([f, jnp.stack([jnp.dot(d, dx) - amp, jnp.dot(dp, dx)])])
 
-        y0 = u0.at[:nx].add(amp * d)
-        sol = optx.least_squares(fn, optx.LevenbergMarquardt(rtol=rtol, atol=atol), y0, None,
-                                 max_steps=200, throw=False)
-        return sol.value, jnp.linalg.norm(fn(sol.value, None))
+        def gauss_newton(_, u):  # a fixed number of minimum-norm Gauss-Newton steps (cheap to compile)
+            jac = jax.jacfwd(fn)(u, None)
+            return u - jnp.linalg.lstsq(jac, fn(u, None))[0]
+
+        u = jax.lax.fori_loop(0, 40, gauss_newton, u0.at[:nx].add(amp * d))
+        return u, jnp.linalg.norm(fn(u, None))
 
     return jax.vmap(one)(thetas)
 
@@ -145,13 +183,21 @@ def _family_probe(model, axis, u0, null, thetas, amp, kind, rtol, atol):
 
 
 class _Pt:
-    """A computed point (numpy copies of an ``_Info``)."""
+    """A computed point (numpy, unpacked from the kernel's vector)."""
 
-    __slots__ = ("u", "t", "det", "fold", "kev", "spec", "code", "mom", "resid", "nsteps")
+    __slots__ = ("u", "t", "det", "fold", "kev", "spec", "code", "mom", "resid", "ok", "nsteps")
 
-    def __init__(self, info):
-        for name in self.__slots__:
-            setattr(self, name, np.asarray(getattr(info, name)))
+    def __init__(self, vec, nu, n):
+        sizes = dict(u=nu, t=nu, det=1, fold=1, kev=n, spec_re=2 * n, spec_im=2 * n, code=1, mom=1,
+                     resid=1, ok=1, nsteps=1)
+        out, i = {}, 0
+        for name in _PACKED:
+            out[name] = vec[i : i + sizes[name]]
+            i += sizes[name]
+        self.u, self.t, self.kev = out["u"].copy(), out["t"].copy(), out["kev"].copy()
+        self.spec = out["spec_re"] + 1j * out["spec_im"]
+        self.det, self.fold, self.mom, self.resid = (float(out[k][0]) for k in ("det", "fold", "mom", "resid"))
+        self.code, self.ok, self.nsteps = int(out["code"][0]), bool(out["ok"][0]), int(out["nsteps"][0])
 
     def flipped(self):
         """The same point with the tangent reversed (and the test functions that follow it)."""
@@ -162,7 +208,7 @@ class _Pt:
 
 class _Tracer:
     def __init__(self, model, axis, kind, lo, hi, *, step, max_step, min_step, max_points,
-                 max_angle, rtol, atol, max_newton, family_probe=True):
+                 max_angle, rtol, atol, max_newton, family_probe=True, dtype=None):
         self.model, self.axis, self.kind = model, axis, kind
         self.lo, self.hi = lo, hi
         self.step, self.max_step, self.min_step = step, max_step, min_step
@@ -170,16 +216,18 @@ class _Tracer:
         self.rtol, self.atol, self.max_newton = rtol, atol, max_newton
         self.family_probe = family_probe
         self.n_solves = 0
+        self.n = model.n_dof
+        self.nu = self.n + (1 if kind == "omega" else 2)
+        self.dtype = np.dtype(jnp.result_type(float)) if dtype is None else np.dtype(dtype)
+        self.kernel, self.dyn = _point_kernel(model, axis, kind, rtol, atol, max(64, max_newton))
 
     # -- one corrected point -------------------------------------------------------------
     def solve(self, u_pred, normal, t_ref):
         self.n_solves += 1
-        info = _solve_point(self.model, self.axis, jnp.asarray(u_pred), jnp.asarray(normal),
-                            jnp.asarray(t_ref), self.kind, self.rtol, self.atol, max(64, self.max_newton))
-        info = jax.device_get(info)
-        if not bool(info.ok):
-            return None
-        return _Pt(info)
+        vec = np.asarray(self.kernel(self.dyn, self.axis, np.asarray(u_pred, self.dtype),
+                                     np.asarray(normal, self.dtype), np.asarray(t_ref, self.dtype)))
+        p = _Pt(vec, self.nu, self.n)
+        return p if p.ok else None
 
     def lam_unit(self, like):
         e = np.zeros_like(like)
@@ -318,16 +366,11 @@ class _Tracer:
         """Null space of F_x at a degenerate point: is there a family of equilibria?"""
         if not self.family_probe:
             return "", None
-        jac = np.asarray(jax.jacfwd(lambda v: _residual(self.model, self.axis, v, self.kind))(jnp.asarray(p.u)))
-        fx = jac[:, :-1]
-        _, s, vt = np.linalg.svd(fx)
-        if s.shape[0] < 2:
+        if p.u.shape[0] - 1 < 2:
             return "", None
-        null = vt[-2:].T
         thetas = jnp.linspace(0.0, 2 * np.pi, 8, endpoint=False)
         amp = 1e-2 * max(1.0, float(np.linalg.norm(p.u[:-1])))
-        us, res = _family_probe(self.model, self.axis, jnp.asarray(p.u), jnp.asarray(null), thetas, amp,
-                                self.kind, self.rtol, self.atol)
+        us, res = _family_probe(self.model, self.axis, jnp.asarray(p.u), thetas, amp, self.kind)
         us, res = np.asarray(us), np.asarray(res)
         if np.all(np.isfinite(res)) and np.all(res < 1e-7 * max(1.0, float(np.max(np.abs(us))))):
             return "family", us

@@ -314,7 +314,7 @@ def continuation(
     rtol, atol = _tolerances(g.dtype, rtol, atol)
     tr = _Tracer(model, axis, kind, lo, hi, step=step, max_step=max_step, min_step=min_step,
                  max_points=max_points, max_angle=max_angle, rtol=rtol, atol=atol, max_newton=max_newton,
-                 family_probe=family_probe)
+                 family_probe=family_probe, dtype=g.dtype)
     b = _Builder(tr, n, lo, hi, max_branches)
     dup = 0
     for i in range(g.shape[0]):
