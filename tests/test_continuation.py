@@ -279,3 +279,73 @@ def test_bad_input():
     body = rj.models.RigidBodySpringMass(I1=3.0, I2=2.0, I3=1.5, k=4.0, x0=1.0)
     with pytest.raises(ValueError, match="planar"):
         rj.continuation(body, jnp.ones(1), momentum=(0.0, 1.0))
+
+
+def test_undamped_pendulum_gyroscopic_stabilisation_is_linearly_stable_only():
+    # Remark 6.2, d = 0: beyond w^2 = 1/(Iy - Iz) both stiffness eigenvalues at q = 0 are negative,
+    # yet (51) has four imaginary roots (B^2 > 4C): linear analysis cannot decide.
+    pend = rj.models.UniversalJointPendulum(Ix=IX, Iy=IY, Iz=IZ)
+    d = rj.continuation(pend, jnp.zeros(2), omega=(0.0, 2.0), switch=False)
+    (triv,) = d.branches
+    w2 = triv.omega**2
+    assert set(triv.stability[w2 < W1 * 0.999]) == {"stable"}
+    assert set(triv.stability[(w2 > W1 * 1.001) & (w2 < W2 * 0.999)]) == {"unstable"}
+    beyond = w2 > W2 * 1.001
+    assert set(triv.stability[beyond]) == {"linearly_stable"}
+    a1, a2, g1, g2 = (IY - IZ) / IX, (IX - IZ) / IY, 1 / IX, 1 / IY
+    b = g1 + g2 + (1 + a1 * a2) * w2
+    c = (g1 - a1 * w2) * (g2 - a2 * w2)
+    assert np.all(b[beyond] ** 2 > 4 * c[beyond]) and np.all(c[beyond] > 0)
+    np.testing.assert_allclose(triv.eigenvalues[beyond].real, 0.0, atol=1e-12)
+    assert len(d.special_points) == 2 and len(d.branches) == 1  # located, not switched at
+
+
+def test_fig9_branch_b_has_one_dimensional_unstable_manifold(fig9):
+    b = fig9.branches[_classify(fig9)["B"][0]]
+    away = np.abs(b.omega**2 - W2) > 1e-3
+    np.testing.assert_array_equal(np.sum(b.eigenvalues[away].real > 1e-9, axis=1), 1)  # Remark 6.1
+
+
+def test_no_recompilation_for_new_parameter_values(fig9):
+    from rotjax import _arclength
+
+    before = {k: f._cache_size() for k, f in _arclength._KERNELS.items()}
+    pend = rj.models.UniversalJointPendulum(Ix=1.1, Iy=0.7, Iz=0.04, d1=0.03, d2=0.01)
+    d = rj.continuation(pend, jnp.zeros(2), omega=(0.0, 2.0))
+    assert {k: f._cache_size() for k, f in _arclength._KERNELS.items()} == before
+    bps = sorted(p.omega**2 for p in d.special_points)
+    np.testing.assert_allclose(bps, [1 / (1.1 - 0.04), 1 / (0.7 - 0.04)], rtol=1e-8)
+
+
+def test_rod_pendulum_with_spring():
+    # PlanarChain(1): L = m/6 (l^2 phidot^2 + w^2 l^2 sin^2) + m g l cos/2 - k phi^2/2, so
+    # w^2 = 3 (m g l sin/2 + k phi) / (m l^2 sin cos) on the branch, pitchfork at 3 (m g l/2 + k)/(m l^2).
+    l, m, k, g = 1.0, 1.0, 0.5, 1.0
+    rod = rj.models.PlanarChain(1, l=l, m=m, k=k, g=g)
+    d = rj.continuation(rod, jnp.zeros(1), omega=(0.0, 3.0))
+    (p,) = d.special_points
+    np.testing.assert_allclose(p.omega**2, 3 * (m * g * l / 2 + k) / (m * l**2), rtol=1e-9)
+    side = d.branches[1]
+    ph = side.q[:, 0]
+    ok = np.abs(ph) > 1e-8
+    ref = 3 * (m * g * l * np.sin(ph[ok]) / 2 + k * ph[ok]) / (m * l**2 * np.sin(ph[ok]) * np.cos(ph[ok]))
+    np.testing.assert_allclose(side.omega[ok] ** 2, ref, rtol=1e-10)
+
+
+def test_spatial_model_along_an_axis():
+    # Example 2.1's body spun about e2 at rate s: x s^2 = k (x - x0), x = k x0/(k - s^2); about e1: x = x0.
+    body = rj.models.RigidBodySpringMass(I1=3.0, I2=2.0, I3=1.5, k=4.0, x0=1.0, c=0.1)
+    d = rj.continuation(body, jnp.ones(1), omega=(0.0, 1.5), axis=jnp.array([0.0, 1.0, 0.0]))
+    (br,) = d.branches
+    np.testing.assert_allclose(br.q[:, 0], 4.0 / (4.0 - br.parameter**2), rtol=1e-11)
+    assert np.all(np.isnan(br.momentum)) and not d.special_points
+
+
+def test_float32_continuation_accuracy_measured():
+    bead = rj.models.BeadOnHoop(R=jnp.float32(0.5), g=jnp.float32(9.81), c=jnp.float32(0.1))
+    d = rj.continuation(bead, jnp.zeros(1, jnp.float32), omega=(0.0, 8.0))
+    (p,) = d.special_points
+    err = abs(p.omega**2 - 9.81 / 0.5) / (9.81 / 0.5)
+    assert p.kind == "branch_point" and err < 1e-5, err  # measured ~1e-7
+    side = d.branches[1]
+    np.testing.assert_allclose(np.cos(side.q[:, 0]), 9.81 / (0.5 * side.omega**2), rtol=1e-4)
