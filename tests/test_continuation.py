@@ -26,6 +26,7 @@ import numpy as np
 import pytest
 
 import rotjax as rj
+from rotjax._linearize import stability_code
 from rotjax._model import AbstractModel, as_param
 
 matplotlib.use("Agg")
@@ -116,6 +117,9 @@ def test_symmetric_pendulum_degenerate_family():
     c1c2 = np.cos(p.family[:, 0]) * np.cos(p.family[:, 1])
     np.testing.assert_allclose(c1c2, 1.0 / ((1.0 - IZ) * p.family_parameter**2), rtol=1e-9)
     assert p.family.shape == (8, 2) and np.all(np.linalg.norm(p.family, axis=1) > 1e-3)
+    # (ii): the family is only linearly stable (a zero eigenvalue along it; the rest damped)
+    code = jax.jit(jax.vmap(lambda q, w: stability_code(rj.linearize(pend, q, w))))
+    np.testing.assert_array_equal(code(jnp.asarray(p.family), jnp.asarray(p.family_parameter)), 2)
     w2 = d.branches[0].omega ** 2
     assert set(d.branches[0].stability[w2 < W1 * 0.999]) == {"stable"}
     assert set(d.branches[0].stability[w2 > W1 * 1.001]) == {"unstable"}  # (ii)
