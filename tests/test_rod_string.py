@@ -45,6 +45,20 @@ def linear_equilibrium(model, omega):
     return q0 - jnp.linalg.solve(k, grad)
 
 
+def state_eigenvalues(m, c, g, k):
+    """Eigenvalues of lambda^2 M + lambda (C + G) + K (NumPy, first-order form)."""
+    m, c, g, k = (np.asarray(a, np.float64) for a in (m, c, g, k))
+    n = m.shape[0]
+    a = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(m, k), -np.linalg.solve(m, c + g)]])
+    return np.linalg.eigvals(a)
+
+
+def gyro_frequencies(m, g, k):
+    lam = state_eigenvalues(m, np.zeros_like(np.asarray(m)), g, k)
+    assert np.max(np.abs(lam.real)) < 1e-8 * np.max(np.abs(lam))
+    return np.sort(lam.imag[lam.imag > 0])
+
+
 def sym_frequencies(model, q, omega, count=3):
     m, g, k, _, _ = matrices(model, q, jnp.asarray(omega))
     assert float(jnp.max(jnp.abs(g))) < 1e-12
@@ -332,8 +346,7 @@ def test_string_spectrum_and_coriolis_sign():
         s = RotatingString(n=n, k=K, sigma=SIGMA, length=L)
         q = s.equilibrium(omega)
         m, g, k, _, _ = matrices(s, q, jnp.asarray(omega))
-        lin = rj.Linearization(M=m, C=jnp.zeros_like(m), G=g, K=k, q=q, omega=jnp.asarray(omega))
-        f = np.asarray(lin.frequencies())[:4]
+        f = gyro_frequencies(m, g, k)[:4]
         errs.append(np.max(np.abs(f - ref) / ref))
     assert 1.8 < fitted_order(1.0 / np.array(ns), errs) < 2.3, errs
     # Coriolis: G = [[0, -2 rho w Mc], [2 rho w Mc, 0]] with the P1 consistent mass Mc = h/6 [1 4 1]
@@ -344,8 +357,7 @@ def test_string_spectrum_and_coriolis_sign():
     np.testing.assert_allclose(np.asarray(g[nn:, :nn]), 2 * RHO * omega * mc, atol=1e-13)
     m2, g2, k2, _, _ = matrices(s, q, jnp.asarray(-omega))
     np.testing.assert_allclose(np.asarray(g2), -np.asarray(g), atol=1e-14)
-    lin2 = rj.Linearization(M=m2, C=jnp.zeros_like(m2), G=g2, K=k2, q=q, omega=jnp.asarray(-omega))
-    np.testing.assert_allclose(np.asarray(lin2.frequencies())[:4], f, rtol=1e-10)
+    np.testing.assert_allclose(gyro_frequencies(m2, g2, k2)[:4], f, rtol=1e-10)
 
 
 def test_string_critical_speed_refuses_and_warns():
@@ -432,8 +444,7 @@ def test_damping_kelvin_voigt():
     rod = LongitudinalRod(n=8, length=L, EA=EA, rhoA=RHO, damping=eta)
     m, g, k, c, _ = matrices(rod, rod.undeformed(), jnp.asarray(0.0))
     np.testing.assert_allclose(np.asarray(c), eta / EA * np.asarray(k), rtol=1e-12, atol=1e-14)
-    lin = rj.Linearization(M=m, C=c, G=g, K=k, q=rod.undeformed(), omega=jnp.asarray(0.0))
-    lam = np.asarray(lin.eigenvalues())
+    lam = state_eigenvalues(m, c, g, k)
     lam = lam[lam.imag > 0]
     lam = lam[np.argsort(lam.imag)][:2]
     w0 = np.sqrt(sl.eigh(np.asarray(k), np.asarray(m), eigvals_only=True)[:2])

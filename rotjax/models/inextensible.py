@@ -127,6 +127,12 @@ def spectral_tables(n: int, m: int):
     return nodes, t, wq, e, dx, s
 
 
+@functools.lru_cache(maxsize=None)
+def _modal_matrix(n: int):
+    """Nodal values at the LGL nodes -> Legendre coefficients of the interpolant."""
+    return np.linalg.inv(_legendre_table(n, _lgl_nodes(n)).T)
+
+
 def _quadrature_points(n: int) -> int:
     return n + 2 + n // 2
 
@@ -298,20 +304,17 @@ class InextensibleBeam(AbstractModel):
         if self.discretization == "chain":
             j = jnp.clip(jnp.floor(x / self.length * self.n).astype(int), 0, self.n - 1)
             return q[j]
-        nodes = spectral_tables(self.n, _quadrature_points(self.n))[0]
         full = jnp.concatenate([jnp.zeros((1,), q.dtype), q])
-        t = 2.0 * x / self.length - 1.0
-        # Lagrange interpolation in barycentric form (weights from NumPy, evaluation in JAX)
-        diff = nodes[:, None] - nodes[None, :]
-        np.fill_diagonal(diff, 1.0)
-        w = 1.0 / np.prod(diff, axis=1)
-        w = jnp.asarray(w / np.max(np.abs(w)), q.dtype)
-        d = jnp.reshape(t, (-1, 1)) - jnp.asarray(nodes, q.dtype)[None, :]
-        hit = d == 0
-        k = w / jnp.where(hit, 1.0, d)
-        val = jnp.sum(k * full, axis=1) / jnp.sum(k, axis=1)
-        val = jnp.where(jnp.any(hit, axis=1), jnp.sum(jnp.where(hit, full, 0.0), axis=1), val)
-        return jnp.reshape(val, jnp.shape(x))
+        coeffs = jnp.asarray(_modal_matrix(self.n), q.dtype) @ full  # Legendre coefficients
+        t = jnp.reshape(2.0 * x / self.length - 1.0, (-1,))
+
+        def step(carry, m):  # P_{m+1} = ((2m + 1) t P_m - m P_{m-1}) / (m + 1)
+            p_prev, p = carry
+            return (p, ((2 * m + 1) * t * p - m * p_prev) / (m + 1)), p
+
+        ms = jnp.arange(self.n + 1, dtype=q.dtype)
+        _, table = jax.lax.scan(step, (jnp.zeros_like(t), jnp.ones_like(t)), ms)  # (n + 1, npts)
+        return jnp.reshape(coeffs @ table, jnp.shape(x))
 
     def centerline(self, q, num: int = 101):
         """Body-frame centreline positions ``(num, 2)`` from the root (``x = 0``) to the tip."""
