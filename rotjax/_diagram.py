@@ -177,10 +177,10 @@ class Diagram:
                     if j == len(b) or code[j] != code[start]:
                         stop = min(j + 1, len(b))
                         a.plot(b.parameter[start:stop], y[start:stop], _LINESTYLES[STABILITY_LABELS[code[start]]],
-                               color=colors[i % len(colors)], lw=1.6)
+                               color=colors[i % len(colors)], lw=1.6, zorder=2 + 1.0 / (1 + i))
                         start = j
             for p in self.special_points:
-                a.plot(p.parameter, values(p, c), _MARKERS.get(p.kind, "x"), color="k", ms=6, mfc="none")
+                a.plot(p.parameter, values(p, c), _MARKERS.get(p.kind, "x"), color="k", ms=6, mfc="none", zorder=4)
             a.set(xlabel=self.parameter_name, ylabel=name)
         from matplotlib.lines import Line2D
 
