@@ -13,12 +13,16 @@ discretisations of :math:`\alpha` are offered:
 * ``'spectral'``: :math:`\alpha` is the polynomial of degree ``n`` interpolating its values at the
   Legendre--Gauss--Lobatto nodes :math:`0 = x_0 < x_1 < \dots < x_n = l` (:math:`\alpha(x_0) = 0`,
   the clamp); :math:`u` is computed at ``M`` Gauss points by the exact integration matrix of the
-  Gauss interpolant of :math:`e^{i\alpha}`, so equilibria and frequencies converge spectrally.
+  Gauss interpolant of :math:`e^{i\alpha}`, so equilibria and frequencies converge spectrally
+  (first three frequencies to 1e-10 at ``n = 12``). Its highest frequency grows like ``n^4``, so
+  beyond ``n`` of about 40 rounding in any eigensolver spoils the lowest modes (the model warns);
+  the chain's grows like ``n^2`` and stays accurate at ``n >= 256``.
 """
 
 from __future__ import annotations
 
 import functools
+import warnings
 
 import equinox as eqx
 import jax
@@ -30,6 +34,7 @@ from .._model import AbstractModel, as_param, check_param
 from .hub import Hub
 
 _DISCRETIZATIONS = ("chain", "spectral")
+SPECTRAL_WARN_DEGREE = 40
 
 
 def check_resolution(n, name="n", minimum=1):
@@ -214,6 +219,17 @@ class InextensibleBeam(AbstractModel):
         self.rhoI = as_param(rhoI)
         self.damping = as_param(damping)
         self.hub = check_hub(hub)
+        if discretization == "spectral" and self.n > SPECTRAL_WARN_DEGREE:
+            warnings.warn(
+                f"InextensibleBeam(discretization='spectral', n={self.n}): above degree "
+                f"{SPECTRAL_WARN_DEGREE} the polynomial discretisation is ill-conditioned (its highest "
+                "frequency grows like n^4, so eigenvalue solvers lose about eps (omega_max/omega_1)^2 of "
+                "relative accuracy in the lowest modes: 1e-5 at n = 48 with the state-matrix "
+                "eigensolver); degree 16 already resolves the first modes to 1e-10. Use "
+                "discretization='chain' for large n.",
+                RuntimeWarning,
+                stacklevel=2,
+            )
 
     def __check_init__(self):
         check_param("length", self.length, rule="positive", shape=())
