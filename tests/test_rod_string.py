@@ -172,6 +172,22 @@ def test_rod_rate_varies_continuously_with_momentum():
     assert abs(dm / dm_exact - 1) < 0.05
 
 
+def test_rod_equation_23_hub_acceleration():
+    """(23) on a floating hub, the centre of mass fixed: the root acceleration is
+    Y^T y'' = (v1' - theta' v2, ...) with v1' = -cbar1'', so rho u_tt = ... + rho cbar1'' and the
+    mass matrix is the consistent one minus (rho b)(rho b)^T / m_tot, b_i = int phi_i. The printed
+    +rho v1' would flip the sign of the rank-one term."""
+    rod = LongitudinalRod(n=4, length=L, EA=3.0, rhoA=RHO, degree=1, hub=Hub(**FLOAT_HUB))
+    m = np.asarray(matrices(rod, rod.undeformed(), jnp.asarray(0.7))[0])
+    h, n = L / 4, 4
+    m0 = h / 6 * (4 * np.eye(n) + np.eye(n, k=1) + np.eye(n, k=-1))
+    m0[-1, -1] = h / 3
+    b = np.full(n, h)
+    b[-1] = h / 2
+    mtot = FLOAT_HUB["mass"] + RHO * L
+    np.testing.assert_allclose(m, RHO * m0 - np.outer(RHO * b, RHO * b) / mtot, atol=1e-14)
+
+
 def centrifugal_rates(model, count=2):
     """omega^2 at which K(omega) = K0 - omega^2 K2 is singular (V_eff quadratic in q and omega)."""
     q0 = model.undeformed()
