@@ -251,11 +251,16 @@ class _Tracer:
             if not (lo_h + 1e-3 * width < hm < hi_h - 1e-3 * width) and width > 1e-10 * scale:
                 hm = 0.5 * (lo_h + hi_h) if side == 0 or width > 1e-6 * scale else hm
             p = self.solve(a.u + hm * a.t, a.t, a.t)
-            if p is None:
-                hm = 0.5 * (lo_h + hi_h)
-                p = self.solve(a.u + hm * a.t, a.t, a.t)
-                if p is None:
+            for nudge in (1e-9, -1e-9, 1e-6, -1e-6):
+                # an iterate exactly at a branch point has a singular corrector (and no tangent):
+                # step off it by a hair
+                if p is not None:
                     break
+                hm_try = min(max(hm + nudge * max(width, 1e-12 * scale), lo_h), hi_h)
+                p = self.solve(a.u + hm_try * a.t, a.t, a.t)
+                hm = hm_try if p is not None else hm
+            if p is None:
+                break
             gm = float(g(p))
             best = p
             if gm == 0.0:

@@ -353,3 +353,38 @@ def test_float32_continuation_accuracy_measured():
     assert p.kind == "branch_point" and err < 1e-5, err  # measured ~1e-7
     side = d.branches[1]
     np.testing.assert_allclose(np.cos(side.q[:, 0]), 9.81 / (0.5 * side.omega**2), rtol=1e-4)
+
+
+class Transcritical(AbstractModel):
+    """A toy with F = dV/dx = x (w - w0) - x^2 + 0.4 x^3: a transcritical point at w = w0 and,
+    on the branch w = w0 + x - 0.4 x^2, a fold at x = 1.25, w = w0 + 0.625."""
+
+    w0: jax.Array = eqx.field(converter=as_param)
+
+    def lagrangian(self, q, qdot, omega):
+        x = q[0]
+        return 0.5 * qdot[0] ** 2 - (0.5 * x**2 * (omega - self.w0) - x**3 / 3 + 0.1 * x**4)
+
+    def dissipation(self, q, qdot):
+        return 0.05 * qdot[0] ** 2
+
+    def undeformed(self):
+        return jnp.zeros(1)
+
+
+def test_transcritical_switch_and_fold_on_the_new_branch():
+    w0 = 1.0
+    d = rj.continuation(Transcritical(w0=w0), jnp.zeros(1), omega=(0.0, 2.0))
+    kinds = sorted((p.kind, p.detail) for p in d.special_points)
+    assert kinds == [("branch_point", "transcritical"), ("fold", "")]
+    bp = next(p for p in d.special_points if p.kind == "branch_point")
+    fold = next(p for p in d.special_points if p.kind == "fold")
+    np.testing.assert_allclose(bp.omega, w0, rtol=1e-12)
+    np.testing.assert_allclose([fold.omega, fold.q[0]], [w0 + 0.625, 1.25], rtol=1e-9)
+    side = d.branches[1]
+    x, w = side.q[:, 0], side.omega
+    np.testing.assert_allclose(w, w0 + x - 0.4 * x**2, atol=1e-12)
+    assert x.min() < -0.3 and x.max() > 2.0  # followed both ways from the transcritical point
+    k = (w - w0) - 2 * x + 1.2 * x**2  # hand-derived stiffness
+    ok = np.abs(k) > 1e-6
+    np.testing.assert_array_equal(side.stability[ok], np.where(k[ok] > 0, "stable", "unstable"))

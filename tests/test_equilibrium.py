@@ -157,6 +157,9 @@ def test_failures_are_errors_or_status():
         rj.equilibrium(PEND, omega=1.2, guess=jnp.array([0.0, 0.5]), max_steps=1)
     eq = jax.jit(lambda w: rj.equilibrium(PEND, omega=w, guess=jnp.array([0.0, 0.5]), max_steps=1, throw=False))(1.2)
     assert int(eq.status) == 1 and not bool(eq.success)
+    with pytest.raises(Exception, match="did not converge"):  # throw=True under jit: a runtime error
+        jax.block_until_ready(jax.jit(lambda w: rj.equilibrium(PEND, omega=w, guess=jnp.array([0.0, 0.5]),
+                                                               max_steps=1).q)(1.2))
     # no equilibrium at all: at alpha w^2 = k exactly, (29) reads 0 x = k r (singular Jacobian):
     # a failure status, never a silent answer
     disc = RadialSpringDisc(I=1.0, m=1.0, m1=1.0, k=2.0, r=1.0)
