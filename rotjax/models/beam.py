@@ -63,6 +63,10 @@ def _check_beam(model, stiff=("EI", "EA")):
         raise ValueError(f"'hub' must be a rotjax.models.Hub, got {type(model.hub).__name__}")
 
 
+def _default_hub(hub):
+    return Hub() if hub is None else hub
+
+
 def _flat(*arrays):
     return tuple(jnp.reshape(a, (-1,)) for a in arrays)
 
@@ -97,16 +101,16 @@ class ExactBeam(AbstractModel):
     r"""The geometrically exact planar beam (Section 3, equations (11)--(14)): extension, shear and
     bending, fields :math:`(u_1, u_2, \alpha)`.
 
-    **Discretisation**: each field in ``C^0`` Lagrange elements of order ``order`` on ``n`` uniform
+    **Discretisation**: each field in ``C^0`` Lagrange elements of degree ``degree`` on ``n`` uniform
     elements; clamped root :math:`u_1(0) = u_2(0) = \alpha(0) = 0`, free tip (natural conditions).
-    ``integration='reduced'`` (default) evaluates the strain energy with ``order`` Gauss points per
+    ``integration='reduced'`` (default) evaluates the strain energy with ``degree`` Gauss points per
     element (uniform reduced integration in the manner of Simo & Vu-Quoc): it removes shear and
     membrane locking, so that very stiff ``GA``, ``EA`` approach the inextensible, unshearable
-    beam; ``'full'`` uses ``order + 1`` points (locks for thin beams; kept for comparison). The
-    kinetic energy is integrated exactly (``order + 1`` points).
+    beam; ``'full'`` uses ``degree + 1`` points (locks for thin beams; kept for comparison). The
+    kinetic energy is integrated exactly (``degree + 1`` points).
 
     **Coordinates** ``q = (u1_1..u1_N, u2_1..u2_N, alpha_1..alpha_N)``, nodal values at the
-    ``N = n * order`` free nodes, left to right (:meth:`split`, :meth:`dofs`).
+    ``N = n * degree`` free nodes, left to right (:meth:`split`, :meth:`dofs`).
 
     **Lagrangian** (:math:`r = (x + u_1, u_2)`, :math:`x_{eq}, w_{eq}` Gauss points and weights)
 
@@ -143,23 +147,23 @@ class ExactBeam(AbstractModel):
     GA: jax.Array = eqx.field(converter=as_param, default=1e4)
     rhoA: jax.Array = eqx.field(converter=as_param, default=1.0)
     rhoI: jax.Array = eqx.field(converter=as_param, default=0.0)
-    hub: Hub = eqx.field(default_factory=Hub)
+    hub: Hub = eqx.field(converter=_default_hub, default=None)
     damping: jax.Array = eqx.field(converter=as_param, default=0.0)
-    order: int = eqx.field(static=True, default=1)
+    degree: int = eqx.field(static=True, default=1)
     integration: str = eqx.field(static=True, default="reduced")
 
     field_names = ("u1", "u2", "alpha")
 
     def __check_init__(self):
         _check_beam(self, stiff=("EI", "EA", "GA"))
-        _check_int("order", self.order)
+        _check_int("degree", self.degree)
         if self.integration not in ("reduced", "full"):
             raise ValueError(f"'integration' must be 'reduced' or 'full', got {self.integration!r}")
 
     @property
     def space(self) -> _fe.Space:
         """The (common) finite-element space of ``u1``, ``u2`` and ``alpha``."""
-        return _fe.Space(_fe.Lagrange(self.order), self.n, fixed=1)
+        return _fe.Space(_fe.Lagrange(self.degree), self.n, fixed=1)
 
     def dofs(self, name: str) -> np.ndarray:
         """Indices in ``q`` of the field ``name`` (``'u1'``, ``'u2'`` or ``'alpha'``)."""
@@ -172,10 +176,10 @@ class ExactBeam(AbstractModel):
         return q[..., :k], q[..., k : 2 * k], q[..., 2 * k :]
 
     def _n_elastic(self):
-        return self.order if self.integration == "reduced" else self.order + 1
+        return self.degree if self.integration == "reduced" else self.degree + 1
 
     def _kinematics(self, q):
-        xi, x, _ = _fe.rule(self.order + 1, self.n, self.length)
+        xi, x, _ = _fe.rule(self.degree + 1, self.n, self.length)
         u1, u2, a = self.split(q)
         sp = self.space
         (v1,), (v2,), (va,) = (sp.evaluate(f, self.length, xi, (0,)) for f in (u1, u2, a))
@@ -208,7 +212,7 @@ class ExactBeam(AbstractModel):
 
     def kinetic(self, q, qdot, omega):
         """Kinetic energy ``T(q, qdot, omega)`` of hub and beam."""
-        return _beam_kinetic(self, self._kinematics, q, qdot, omega, self.order + 1)
+        return _beam_kinetic(self, self._kinematics, q, qdot, omega, self.degree + 1)
 
     def lagrangian(self, q, qdot, omega):
         return self.kinetic(q, qdot, omega) - self.potential(q)
@@ -313,7 +317,7 @@ class NoShearBeam(AbstractModel):
     EA: jax.Array = eqx.field(converter=as_param, default=1e4)
     rhoA: jax.Array = eqx.field(converter=as_param, default=1.0)
     rhoI: jax.Array = eqx.field(converter=as_param, default=0.0)
-    hub: Hub = eqx.field(default_factory=Hub)
+    hub: Hub = eqx.field(converter=_default_hub, default=None)
     damping: jax.Array = eqx.field(converter=as_param, default=0.0)
 
     field_names = ("u1", "u2")
@@ -407,7 +411,7 @@ class EulerBernoulliBeam(AbstractModel):
     EA: jax.Array = eqx.field(converter=as_param, default=1e4)
     rhoA: jax.Array = eqx.field(converter=as_param, default=1.0)
     rhoI: jax.Array = eqx.field(converter=as_param, default=0.0)
-    hub: Hub = eqx.field(default_factory=Hub)
+    hub: Hub = eqx.field(converter=_default_hub, default=None)
     damping: jax.Array = eqx.field(converter=as_param, default=0.0)
 
     field_names = ("u1", "u2")
