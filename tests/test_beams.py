@@ -493,6 +493,25 @@ def test_tip_and_fields_of_an_interpolated_shape():
     np.testing.assert_allclose(np.asarray(exact.tip(q)), [l + a * l**2, b * l**2], rtol=1e-14)
 
 
+def test_section_3_1_strains_are_the_exact_beam_without_shear():
+    # Section 3.1: with tan(alpha) = u2x / (1 + u1x) (eps2 = 0) the exact beam's eps1 and Gamma are
+    # the printed sqrt((1 + u1x)^2 + u2x^2) - 1 and (u2xx (1 + u1x) - u2x u1xx) / (...); Gamma as
+    # the x-derivative of alpha by autodiff, eps1/eps2 from the strain definitions of Section 3
+    u1 = lambda x: 0.3 * jnp.sin(1.3 * x) - 0.1 * x**2
+    u2 = lambda x: 0.5 * x**2 - 0.2 * jnp.cos(2.0 * x)
+    d = lambda f: jax.grad(f)
+    alpha = lambda x: jnp.arctan2(d(u2)(x), 1.0 + d(u1)(x))
+    for x in np.linspace(0.1, 1.9, 7):
+        a, b, c, e = d(u1)(x), d(d(u1))(x), d(u2)(x), d(d(u2))(x)
+        al = alpha(x)
+        eps1 = jnp.cos(al) * (1 + a) + jnp.sin(al) * c - 1
+        eps2 = -jnp.sin(al) * (1 + a) + jnp.cos(al) * c
+        s = (1 + a) ** 2 + c**2
+        assert abs(float(eps2)) < 1e-15
+        assert abs(float(eps1 - (jnp.sqrt(s) - 1))) < 1e-15
+        assert abs(float(d(alpha)(x) - (e * (1 + a) - c * b) / s)) < 1e-14
+
+
 def test_jit_vmap_grad():
     model = NoShearBeam(n=2, EA=100.0)
     q = jnp.linspace(0.0, 0.05, model.n_dof)
