@@ -24,7 +24,18 @@ from ._mechanics import (  # noqa: E402
     stiffness_matrix,
     vector_field,
 )
-from ._linearize import Linearization, linearize, stability  # noqa: E402
+from ._linearize import (  # noqa: E402
+    Linearization,
+    LinearizationSeries,
+    linearization_series,
+    linearize,
+    linearize_series,
+    stability,
+    stability_code,
+)
+from ._spectrum import Spectrum, eigenvalue_derivatives, mac, pencil_spectrum, spectrum  # noqa: E402
+from ._campbell import CampbellDiagram, campbell, track_modes  # noqa: E402
+from ._compare import Comparison, compare_linearizations  # noqa: E402
 from ._equilibrium import Equilibrium, amended_potential, equilibrium, free_linearization  # noqa: E402
 from ._errors import RotjaxError  # noqa: E402
 from ._continuation import continuation  # noqa: E402
@@ -38,12 +49,17 @@ __version__ = "0.1.0"
 __all__ = [
     "AbstractModel",
     "Branch",
+    "campbell",
+    "CampbellDiagram",
+    "compare_linearizations",
+    "Comparison",
     "amended_potential",
     "acceleration",
     "continuation",
     "damping_matrix",
     "Diagram",
     "effective_potential",
+    "eigenvalue_derivatives",
     "energy",
     "equilibrium",
     "Equilibrium",
@@ -55,17 +71,26 @@ __all__ = [
     "lagrangian",
     "linearize",
     "Linearization",
+    "linearization_series",
+    "LinearizationSeries",
+    "linearize_series",
+    "mac",
     "Locality",
     "locality",
     "mass_matrix",
     "models",
     "momentum",
+    "pencil_spectrum",
     "RotjaxError",
     "SimulationError",
     "simulate",
     "Solution",
     "SpecialPoint",
+    "spectrum",
+    "Spectrum",
     "stability",
+    "stability_code",
     "stiffness_matrix",
+    "track_modes",
     "vector_field",
 ]
