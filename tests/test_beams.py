@@ -208,7 +208,7 @@ def test_rotating_equilibrium_floating_hub():
     # the printed (25) with the hub's own c1 (pinned about c1): a different answer
     u_printed = axial_stretch(1.0, omega, EA=ea, rhoA=1.0, length=1.0, radius=-c1)[0]
     assert abs(u_printed - u_ref) > 1e-2
-    for model in (NoShearBeam(n=4, EA=ea, hub=hub),):
+    for model in (ExactBeam(n=8, degree=2, EA=ea, GA=GA, hub=hub),):
         q, res, *_ = analyse(model, omega)
         assert float(res) < 1e-10
         tip = np.asarray(model.tip(q))
@@ -317,6 +317,28 @@ def test_stiff_limit_against_inextensible_model():
     np.testing.assert_allclose(f_inext, reference("inextensible", omega), rtol=1e-6)
     f = frequencies(*run("exact-p2", 16, omega, EA=1e8, GA=1e8)[3:])
     assert np.max(np.abs(f / f_inext - 1)) < 2e-4
+
+
+def test_bent_equilibrium_approaches_inextensible_beam():
+    # Floating hub with c2 != 0: the rotational elastica bends (Corollary 3.1). As EA = GA grow the
+    # exact beam's equilibrium approaches the inextensible beam's (the other engineer's spectral
+    # discretisation, converged), with no locking: measured tip errors 2.5e-4 (s = 1e4, the
+    # physical stretch), 2.5e-6 (1e6), 2.8e-7 (1e8) at degree 2, n = 8. (The no-shear beam's cubic
+    # Hermite u1 cannot follow -u2x^2/2 and locks in bent states: 7.8e-5 at s = 1e6, n = 8,
+    # 2.8e-6 at n = 16; see docs/accuracy.md.)
+    hub = Hub(mass=1.0, inertia=0.5, c=(-0.3, 0.3))
+    omega = 3.0
+    inext = rj.models.InextensibleBeam(n=16, discretization="spectral", hub=hub)
+    q, res, *_ = analyse(inext, omega)
+    tip_ref = np.asarray(inext.tip(q))
+    assert float(res) < 1e-10 and tip_ref[1] < -0.1  # bent
+    errs = []
+    for s in (1e4, 1e6, 1e8):
+        model = ExactBeam(n=8, degree=2, EA=s, GA=s, hub=hub)
+        q, res, *_ = analyse(model, omega)
+        assert float(res) < 1e-7 * s
+        errs.append(np.max(np.abs(np.asarray(model.tip(q)) - tip_ref)))
+    assert errs[0] < 5e-4 and errs[1] < 1e-5 and errs[2] < 1e-6, errs
 
 
 @pytest.mark.parametrize("name,n", [pytest.param("noshear", 256, marks=pytest.mark.slow), ("exact-p1", 256)])
