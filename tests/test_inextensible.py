@@ -469,19 +469,33 @@ def test_vmap_and_grad():
     np.testing.assert_allclose(float(jax.grad(first)(1.0)), float(f[1]) / 2, rtol=1e-9)
 
 
-@pytest.mark.parametrize("disc,n,tol", [("chain", 16, 2e-5), ("spectral", 8, 5e-4)])
-def test_float32(disc, n, tol):
-    """float32 in, float32 out; measured accuracy of the first three frequencies against float64
-    at rest and at Omega = 3 (chain ~3e-6, spectral ~1e-4: its mass matrix is worse conditioned)."""
+def float32_beam(n, disc):
     f32 = np.float32
-    b32 = InextensibleBeam(n=n, length=f32(1), EI=f32(1), rhoA=f32(1), rhoI=f32(0), damping=f32(0),
-                           hub=Hub(radius=f32(0.1), inertia=f32(0), c=np.zeros(2, f32)), discretization=disc)
+    return InextensibleBeam(n=n, length=f32(1), EI=f32(1), rhoA=f32(1), rhoI=f32(0), damping=f32(0),
+                            hub=Hub(radius=f32(0.1), inertia=f32(0), c=np.zeros(2, f32)), discretization=disc)
+
+
+@pytest.mark.parametrize("disc,n,tol", [("chain", 8, 1e-7), ("spectral", 8, 2e-6)])
+def test_float32(disc, n, tol):
+    """float32 in, float32 out. Measured: (a) the float32 *matrices* (eigen-solved in float64) give
+    the first three frequencies to 2e-9 (chain) / 5e-7 (spectral) at rest and at Omega = 3;
+    (b) a float32 eigensolve adds rounding eps32 (omega_max/omega_1)^2 to the lowest mode:
+    5e-4 for the chain at n = 8 (1e-2 at n = 16): float32 suits small models only."""
+    b32 = float32_beam(n, disc)
     b64 = InextensibleBeam(n=n, hub=Hub(radius=0.1), discretization=disc)
     for w in (0.0, 3.0):
-        m, _, _, _ = matrices(b32, b32.undeformed(), jnp.asarray(w, jnp.float32))
-        assert m.dtype == jnp.float32
-        err = np.max(np.abs(frequencies(b32, np.float32(w)) / frequencies(b64, w) - 1))
+        m, _, k, _ = matrices(b32, b32.undeformed(), jnp.asarray(w, jnp.float32))
+        assert m.dtype == jnp.float32 and k.dtype == jnp.float32
+        ref = frequencies(b64, w)
+        err = np.max(np.abs(frequencies(b32, np.float32(w)) / ref - 1))
         assert err < tol, (disc, w, err)
+        if disc == "chain":
+            lm = jnp.linalg.cholesky(m)
+            a = jax.scipy.linalg.solve_triangular(lm, jax.scipy.linalg.solve_triangular(lm, k, lower=True).T, lower=True)
+            mu = jnp.linalg.eigvalsh(0.5 * (a + a.T))
+            assert mu.dtype == jnp.float32
+            err32 = np.max(np.abs(np.sqrt(np.asarray(mu[:3], np.float64)) / ref - 1))
+            assert err32 < 2e-3, err32
 
 
 @pytest.mark.slow
