@@ -132,20 +132,32 @@ def _batched_series_spatial(model, omegas, order, rotation):
 
 
 @eqx.filter_jit
-def _batched_spectrum(lins, method):
+def _batched_spectrum(lins, method, mass_mode):
     def one(lin):
-        sp = spec.spectrum(lin, method=method)
+        sp = spec._solve(lin.M, lin.C, lin.G, lin.K, None, method, None, None, mass_mode)
         return sp, lin_._code_from_spectrum(sp, lin.K, 1e-7)
 
     return jax.vmap(one)(lins)
 
 
-def _tangent(model, q, w):
+def _spectra(lins, method):
+    """Batched spectra; the route family and the treatment of a singular mass matrix are decided
+    once, concretely, from the structure of the whole batch (first point for the mass)."""
+    method = _resolve_method(lins, method)
+    first = jax.tree_util.tree_map(lambda a: a[0], (lins.M, lins.C, lins.G, lins.K))
+    mode = spec._mass_mode(*first)[0]
+    if mode == 2:
+        method = "generic"
+    return _batched_spectrum(lins, method, mode)
+
+
+def _predict(model, q, w, dw):
+    """Tangent predictor ``q + dq/domega . dw`` along the branch (``-K^{-1} dR/domega . dw``)."""
     res = lambda q_, w_: -jax.grad(model.lagrangian, argnums=0)(q_, jnp.zeros_like(q_), w_)
     K = jax.jacfwd(res, argnums=0)(q, w)
-    dres = jax.jvp(lambda w_: res(q, w_), (w,), (jnp.ones_like(w),))[1]
+    dres = jax.jvp(lambda w_: res(q, w_), (w,), (dw,))[1]
     t = -jnp.linalg.solve(K, dres)
-    return jnp.where(jnp.all(jnp.isfinite(t)), t, jnp.zeros_like(t))
+    return q + jnp.where(jnp.all(jnp.isfinite(t)), t, jnp.zeros_like(t))
 
 
 @eqx.filter_jit
@@ -154,7 +166,7 @@ def _continue(model, omegas, guess, options):
 
     def step(carry, w):
         q_prev, w_prev, first = carry
-        pred = jnp.where(first, q_prev, q_prev + _tangent(model, q_prev, w_prev) * (w - w_prev))
+        pred = jnp.where(first, q_prev, _predict(model, q_prev, w_prev, w - w_prev))
         eq = equilibrium(model, omega=w, guess=pred, throw=False, **options)
         return (eq.q, w, jnp.array(False)), (eq.q, eq.status, eq.residual)
 
@@ -229,7 +241,8 @@ def track_modes(modes, eigenvalues, *, weight: float = 0.05):
     N, m = lam.shape
     perm = np.zeros((N, m), dtype=int)
     perm[0] = np.arange(m)
-    scale = max(float(np.max(np.abs(lam))), np.finfo(float).tiny)
+    fin = np.isfinite(lam)
+    scale = max(float(np.max(np.abs(np.where(fin, lam, 0)))), np.finfo(float).tiny)
     for i in range(1, N):
         prev = modes[i - 1][:, perm[i - 1]]
         cur = modes[i]
@@ -237,8 +250,16 @@ def track_modes(modes, eigenvalues, *, weight: float = 0.05):
         den = np.outer(np.sum(np.abs(prev) ** 2, 0), np.sum(np.abs(cur) ** 2, 0))
         mac_ = num / np.where(den > 0, den, 1)
         lp = lam[i - 1, perm[i - 1]]
-        pred = lp if i == 1 else 2 * lp - lam[i - 2, perm[i - 2]]
-        cost = 1 - mac_ + weight * np.abs(pred[:, None] - lam[i][None, :]) / scale
+        with np.errstate(invalid="ignore"):
+            pred = lp if i == 1 else 2 * lp - lam[i - 2, perm[i - 2]]
+        cur_lam = lam[i]
+        both = np.isfinite(pred)[:, None] & np.isfinite(cur_lam)[None, :]
+        with np.errstate(invalid="ignore"):
+            dist = np.abs(np.where(np.isfinite(pred), pred, 0)[:, None] - np.where(np.isfinite(cur_lam), cur_lam, 0)[None, :]) / scale
+        # infinite eigenvalues (massless coordinates) match each other only
+        same_inf = ~np.isfinite(pred)[:, None] & ~np.isfinite(cur_lam)[None, :]
+        dist = np.where(both, dist, np.where(same_inf, 0.0, 10.0))
+        cost = 1 - mac_ + weight * dist
         rows, cols = linear_sum_assignment(cost)
         perm[i, rows] = cols
     return perm
@@ -287,7 +308,7 @@ def campbell(
         n_modes = m
     if not isinstance(n_modes, int) or not 1 <= n_modes <= m:
         raise ValueError(f"'n_modes' must be an integer between 1 and {m}, got {n_modes!r}")
-    sp, codes = _batched_spectrum(lins, _resolve_method(lins, method))
+    sp, codes = _spectra(lins, method)
     lam = np.asarray(sp.eigenvalues)
     N = lam.shape[0]
     perm = track_modes(sp.modes, lam) if track else np.tile(np.arange(m), (N, 1))

@@ -80,13 +80,16 @@ def _match(exact_modes, exact_lam, modes, lam, weight=0.05):
 
     N, _, k = exact_modes.shape
     idx = np.zeros((N, k), dtype=int)
-    scale = max(float(np.max(np.abs(exact_lam))), np.finfo(float).tiny)
+    scale = max(float(np.max(np.abs(np.where(np.isfinite(exact_lam), exact_lam, 0)))), np.finfo(float).tiny)
     for i in range(N):
         a, b = exact_modes[i], modes[i]
         num = np.abs(a.conj().T @ b) ** 2
         den = np.outer(np.sum(np.abs(a) ** 2, 0), np.sum(np.abs(b) ** 2, 0))
         cost = 1 - num / np.where(den > 0, den, 1)
-        cost = cost + weight * np.abs(exact_lam[i][:, None] - lam[i][None, :]) / scale
+        a_l, b_l = exact_lam[i], lam[i]
+        both = np.isfinite(a_l)[:, None] & np.isfinite(b_l)[None, :]
+        dist = np.abs(np.where(np.isfinite(a_l), a_l, 0)[:, None] - np.where(np.isfinite(b_l), b_l, 0)[None, :]) / scale
+        cost = cost + weight * np.where(both, dist, 10.0)
         rows, cols = linear_sum_assignment(cost)
         idx[i, rows] = cols
     return idx
@@ -139,7 +142,7 @@ def compare_linearizations(
     eig = {"exact": ex_lam}
     codes = {"exact": np.asarray(exact.stability)}
     for name, L in lins.items():
-        sp, c = cb._batched_spectrum(L, cb._resolve_method(L, method))
+        sp, c = cb._spectra(L, method)
         lam = np.asarray(sp.eigenvalues)
         if match == "mac":
             idx = _match(ex_modes, ex_lam, np.asarray(sp.modes), lam)

@@ -432,23 +432,24 @@ def stability_code(lin: Linearization, *, rtol: float = 1e-7, method: str = "aut
       ``K``: gyroscopic stabilisation or a neutral direction), which linear analysis cannot decide.
     """
     if spec._is_concrete(lin.M, lin.C, lin.G, lin.K):
-        sg = jax.lax.stop_gradient
-        idx = spec._route_index(sg(lin.M), sg(lin.C), sg(lin.G), sg(lin.K), method)
-        return _code_jit(lin.M, lin.C, lin.G, lin.K, idx, method, rtol)
+        mode, Mt, Kt = spec._mass_mode(lin.M, lin.C, lin.G, lin.K)
+        idx = spec.GENERIC if mode == 2 else spec._route_index(Mt, lin.C, lin.G, Kt, method)
+        return _code_jit(lin.M, lin.C, lin.G, lin.K, idx, method, rtol, mode)
     sp = spec.spectrum(lin, method=method)
     return _code_from_spectrum(sp, lin.K, rtol)
 
 
 @eqx.filter_jit
-def _code_jit(M, C, G, K, idx, method, rtol):
-    sp = spec._solve(M, C, G, K, idx, method, None, None)
+def _code_jit(M, C, G, K, idx, method, rtol, mode):
+    sp = spec._solve(M, C, G, K, idx, method, None, None, mode)
     return _code_from_spectrum(sp, K, rtol)
 
 
 def _code_from_spectrum(sp, K, rtol):
     lam = sp.eigenvalues
-    scale = jnp.maximum(jnp.max(jnp.abs(lam)), 1.0)
-    re = jnp.max(jnp.real(lam))
+    finite = jnp.isfinite(lam)  # massless coordinates: infinite eigenvalues
+    scale = jnp.maximum(jnp.max(jnp.where(finite, jnp.abs(lam), 0)), 1.0)
+    re = jnp.max(jnp.where(finite, jnp.real(lam), -jnp.inf))
     unstable = re > rtol * scale
     kscale = jnp.maximum(jnp.max(jnp.abs(K)), jnp.finfo(K.dtype).tiny)
     k_pd = jnp.min(jnp.linalg.eigvalsh(K)) > rtol * kscale

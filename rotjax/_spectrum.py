@@ -34,6 +34,14 @@ rate). Four routes, chosen by structure (``method='auto'``):
 ``'generic'`` (``C != 0``)
     Eigenvalues of the first-order state matrix (LAPACK ``geev``).
 
+**Singular mass matrix** (massless coordinates, e.g. beams without rotary inertia): where ``C``
+and ``G`` vanish on the null space ``N`` of ``M`` the equations there are algebraic and are
+condensed statically (exact Schur complement of ``K``; the structured routes still apply); the
+massless coordinates appear as modes at infinite frequency (``inf * 1j``, sorted last, zero mode
+vectors). Otherwise (damping or gyroscopic terms on ``N``: first-order equations) the generic
+route works on the first-order pencil ``A z = lambda B z``, ``B = diag(I, M)``, by
+shift-and-invert, infinite eigenvalues again ``inf * 1j``.
+
 Zero eigenvalues: when ``K`` is numerically singular, eigenvalues with
 :math:`|\lambda| \le` ``zero_tol`` times the spectral scale are set to zero (on the axis).
 
@@ -56,6 +64,7 @@ import jax.numpy as jnp
 from jax.scipy.linalg import solve_triangular
 
 SYMMETRIC, GYRO_DEFINITE, GYRO_KREIN, GENERIC = 0, 1, 2, 3
+_INF_J = complex(0.0, float("inf"))  # an infinite eigenvalue (massless coordinate); 1j * inf is nan + inf j
 ROUTES = ("symmetric", "gyroscopic_definite", "gyroscopic_krein", "generic")
 METHODS = ("auto", "symmetric", "gyroscopic", "generic")
 
@@ -233,6 +242,63 @@ def _route_krein(M, C, G, K, krein_tol, zero_tol):
 _ROUTE_FNS = (_route_symmetric, _route_definite, _route_krein, _route_generic)
 
 
+def _condense(M, C, G, K):
+    """Masked static condensation of massless coordinates (null space ``N`` of ``M`` on which
+    ``C`` and ``G`` vanish: there the equations are algebraic, ``N^T K x = 0``).
+
+    With ``P = N N^T``, ``Q = I - P``, ``S = P (P K P + Q)^{-1} P``: ``x = (I - S K) Q y`` and the
+    condensed stiffness ``Q K Q - Q K S K Q``. The massless subspace is kept as decoupled fake
+    modes (mass 1, stiffness ``h`` above the physical spectrum) so shapes stay static; they are
+    removed after solving. When ``M`` is regular, ``P = 0`` and everything is the identity
+    (exactly). Returns ``(Mt, Kt, T, P, has_massless, algebraic)``."""
+    n = M.shape[-1]
+    dt = M.dtype
+    eps = jnp.finfo(dt).eps
+    mev, U = jnp.linalg.eigh(0.5 * (M + M.T))
+    mmax = jnp.maximum(jnp.max(jnp.abs(mev)), jnp.finfo(dt).tiny)
+    massless = mev <= 100 * n * eps * mmax
+    N = U * massless[None, :].astype(dt)
+    P = N @ N.T
+    eye = jnp.eye(n, dtype=dt)
+    Q = eye - P
+    scale_cg = jnp.linalg.norm(C) + jnp.linalg.norm(G) + mmax
+    algebraic = jnp.linalg.norm(C @ N) + jnp.linalg.norm(G @ N) <= 1e3 * n * eps * scale_cg
+    S = P @ jnp.linalg.solve(P @ K @ P + Q, P)
+    T = (eye - S @ K) @ Q
+    Khat = Q @ K @ Q - Q @ K @ S @ K @ Q
+    mmin = jnp.min(jnp.where(massless, jnp.inf, mev))
+    h = 10 * (jnp.linalg.norm(Khat) / mmin + (jnp.linalg.norm(C + G) / mmin) ** 2) + 1
+    return M + P, 0.5 * (Khat + Khat.T) + h * P, T, P, jnp.any(massless), algebraic
+
+
+def _route_generic_singular(M, C, G, K, krein_tol, zero_tol):
+    """Generic route for a singular ``M`` whose null space carries damping or gyroscopic terms:
+    shift-and-invert of the first-order pencil ``A z = lambda B z``, ``B = diag(I, M)``:
+    ``(A - sigma B)^{-1} B z = mu z``, ``lambda = sigma + 1/mu``; ``mu = 0`` is an infinite
+    eigenvalue (returned as ``inf * 1j``, sorted last)."""
+    n = M.shape[-1]
+    dt = M.dtype
+    D = C + G
+    eye, zero = jnp.eye(n, dtype=dt), jnp.zeros((n, n), dt)
+    A = jnp.block([[zero, eye], [-K, -D]])
+    B = jnp.block([[eye, zero], [zero, M]])
+    mnorm = jnp.maximum(jnp.linalg.norm(M), jnp.finfo(dt).tiny)
+    sigma = -(0.37 + jnp.sqrt(jnp.linalg.norm(K) / mnorm) + jnp.linalg.norm(D) / mnorm)
+    shifted = A - sigma * B
+    T = jnp.linalg.solve(shifted, B)
+    mu, wl, wr = jax.lax.linalg.eig(T, compute_left_eigenvectors=True, compute_right_eigenvectors=True)
+    finite = jnp.abs(mu) > 1e3 * jnp.finfo(dt).eps * jnp.max(jnp.abs(mu))
+    safe = jnp.where(finite, mu, 1)
+    w = jnp.where(finite, sigma + 1 / safe, _INF_J)
+    u = jnp.linalg.solve(jnp.conj(shifted.T).astype(wl.dtype), wl)
+    xa, ya = wr[:n], u[n:]
+    xa = jnp.where(finite[None, :], xa, 0)
+    ya = jnp.where(finite[None, :], ya, 0)
+    im = jnp.where(finite, jnp.imag(w), -jnp.inf)
+    idx = jnp.lexsort((-jnp.where(finite, jnp.real(w), 0), -im))[:n]
+    return w[idx], xa[:, idx], ya[:, idx], jnp.zeros(n, bool), jnp.zeros(n, jnp.int32), (w, xa, ya)
+
+
 def _is_concrete(*xs):
     return not any(isinstance(x, jax.core.Tracer) for x in xs)
 
@@ -263,7 +329,11 @@ def _route_index(M, C, G, K, method):
 
 
 def _attach_derivative(lam, x, y, M, C, G, K, M0, C0, G0, K0):
-    """``lam`` plus an exact zero whose derivative is the first-order perturbation formula."""
+    """``lam`` plus an exact zero whose derivative is the first-order perturbation formula
+    (infinite eigenvalues are left alone)."""
+    finite = jnp.isfinite(lam)
+    out = lam
+    lam = jnp.where(finite, lam, 0)
     dm, dd, dk = M - M0, (C + G) - (C0 + G0), K - K0
     yh = jnp.conj(y)
     num = (
@@ -273,12 +343,36 @@ def _attach_derivative(lam, x, y, M, C, G, K, M0, C0, G0, K0):
     )
     den = 2 * lam * jnp.einsum("ik,ij,jk->k", yh, M0, x) + jnp.einsum("ik,ij,jk->k", yh, C0 + G0, x)
     den = jnp.where(jnp.abs(den) > 0, den, 1)
-    return lam - num / den
+    return jnp.where(finite, lam - num / den, out)
 
 
-def _solve(M, C, G, K, idx, method, krein_tol, zero_tol):
+def _solve(M, C, G, K, idx, method, krein_tol, zero_tol, mass_mode):
+    """``mass_mode``: 0 regular ``M``; 1 massless coordinates condensed (algebraic); 2 singular
+    ``M`` with damping/gyroscopic terms on its null space (shift-invert generic route); ``None``
+    (traced): decided inside (condensation is the identity when ``M`` is regular; the generic
+    route is the shift-and-invert one)."""
     sg = jax.lax.stop_gradient
     M0, C0, G0, K0 = sg(M), sg(C), sg(G), sg(K)
+    n = M.shape[-1]
+    condense = mass_mode in (1, None)
+    fns = _ROUTE_FNS
+    if condense:
+        Mt, Kt, T, P, has, algebraic = _condense(M0, C0, G0, K0)
+        if mass_mode is None:
+            # traced: condense only when the massless equations are algebraic; otherwise the
+            # generic route by shift-and-invert (which also handles a regular M)
+            keep = has & ~algebraic
+            Mt, Kt = jnp.where(keep, M0, Mt), jnp.where(keep, K0, Kt)
+            T, P = jnp.where(keep, jnp.eye(n, dtype=M0.dtype), T), jnp.where(keep, 0, P)
+            fns = _ROUTE_FNS[:GENERIC] + (_route_generic_singular,)
+            if method != "symmetric":
+                idx = _route_index(Mt, C0, G0, Kt, method)
+                idx = jnp.where(keep, GENERIC, idx) if method == "auto" else idx
+    else:
+        Mt, Kt = M0, K0
+    if idx is None and mass_mode != 2:
+        idx = _route_index(Mt, C0, G0, Kt, method)
+
     def with_full(f):
         def route(a):
             lam, x, y, on, krein, full = f(*a, krein_tol, zero_tol)
@@ -292,22 +386,51 @@ def _solve(M, C, G, K, idx, method, krein_tol, zero_tol):
 
         return route
 
-    args = (M0, C0, G0, K0)
-    if isinstance(idx, int):
-        lam, x, y, on, krein, full = with_full(_ROUTE_FNS[idx])(args)
+    args = (Mt, C0, G0, Kt)
+    if mass_mode == 2:
+        lam, x, y, on, krein, full = with_full(_route_generic_singular)(args)
+        idx = GENERIC
+    elif isinstance(idx, int):
+        lam, x, y, on, krein, full = with_full(fns[idx])(args)
     else:
         # only the routes the method allows are traced
         allowed = (GYRO_DEFINITE, GYRO_KREIN) if method == "gyroscopic" else tuple(range(4))
-        branches = [with_full(_ROUTE_FNS[r]) for r in allowed]
+        branches = [with_full(fns[r]) for r in allowed]
         pos = jnp.searchsorted(jnp.asarray(allowed), idx)
         lam, x, y, on, krein, full = jax.lax.switch(pos, branches, args)
+    flam, fx, fy = full
+    if condense:  # back to physical coordinates; drop the fake (massless) modes
+
+        def physical(lam, x, y):
+            cd = x.dtype
+            fake = jnp.sum(jnp.abs(P.astype(cd) @ x) ** 2, 0) > 0.5 * jnp.sum(jnp.abs(x) ** 2, 0)
+            x = jnp.where(fake[None, :], 0, T.astype(cd) @ x)
+            y = jnp.where(fake[None, :], 0, T.astype(cd) @ y)
+            inf = jnp.where(jnp.imag(lam) >= 0, _INF_J, -_INF_J)
+            lam = jnp.where(fake, inf, lam).astype(lam.dtype)
+            return lam, x, y, fake
+
+        lam, x, y, fake = physical(lam, x, y)
+        on, krein = on & ~fake, jnp.where(fake, 0, krein)
+        flam, fx, fy, _ = physical(flam, fx, fy)
     order = jnp.lexsort((-jnp.real(lam), jnp.imag(lam)))
     lam, x, y, on, krein = lam[order], x[:, order], y[:, order], on[order], krein[order]
     x, y = _normalise(x), _normalise(y)
     lam = _attach_derivative(lam, x, y, M, C, G, K, M0, C0, G0, K0)
-    flam, fx, fy = full
     flam = _attach_derivative(flam, _normalise(fx), _normalise(fy), M, C, G, K, M0, C0, G0, K0)
     return Spectrum(lam, x, y, on, krein, jnp.asarray(idx, jnp.int32), _sort_all(flam))
+
+
+def _mass_mode(M, C, G, K):
+    """Concrete: 0 regular ``M``, 1 massless coordinates to condense, 2 singular ``M`` with
+    damping/gyroscopic terms on its null space."""
+    Mt, Kt, T, P, has, algebraic = _condense_jit(M, C, G, K)
+    if not bool(has):
+        return 0, M, K
+    return (1, Mt, Kt) if bool(algebraic) else (2, M, K)
+
+
+_condense_jit = jax.jit(_condense)
 
 
 _solve_jit = eqx.filter_jit(_solve)
@@ -336,10 +459,11 @@ def pencil_spectrum(M, C, G, K, *, method: str = "auto", krein_tol=None, zero_to
         if a.shape != (n, n):
             raise ValueError(f"matrix {name!r} must have shape ({n}, {n}), got {a.shape}")
     sg = jax.lax.stop_gradient
-    idx = _route_index(sg(M), sg(C), sg(G), sg(K), method)
     if _is_concrete(M, C, G, K):
-        return _solve_jit(M, C, G, K, idx, method, krein_tol, zero_tol)
-    return _solve(M, C, G, K, idx, method, krein_tol, zero_tol)
+        mode, Mt, Kt = _mass_mode(M, C, G, K)
+        idx = GENERIC if mode == 2 else _route_index(Mt, C, G, Kt, method)
+        return _solve_jit(M, C, G, K, idx, method, krein_tol, zero_tol, mode)
+    return _solve(M, C, G, K, None, method, krein_tol, zero_tol, None)
 
 
 def spectrum(lin, *, method: str = "auto", krein_tol=None, zero_tol=None) -> Spectrum:

@@ -55,3 +55,30 @@ class TwoOscillators(AbstractModel):
 
     def undeformed(self):
         return jnp.zeros(2, dtype=jnp.result_type(self.k1))
+
+
+class MasslessSpring(AbstractModel):
+    r"""A mass ``x`` and a massless node ``y`` joined by springs (the massless node: a singular mass
+    matrix, an algebraic equation), in a frame rotating at ``omega``:
+    :math:`L = \tfrac12\dot x^2 + \tfrac12\omega^2x^2 - \tfrac12k_1x^2 - \tfrac12k_2(x - y)^2
+    - \tfrac12k_3y^2`, :math:`D = \tfrac12c\dot y^2` (damping on the massless node makes its
+    equation first order). With ``c = 0`` the condensed stiffness is
+    :math:`k_1 + k_2k_3/(k_2 + k_3) - \omega^2`."""
+
+    k1: jax.Array = eqx.field(converter=as_param, default=1.0)
+    k2: jax.Array = eqx.field(converter=as_param, default=2.0)
+    k3: jax.Array = eqx.field(converter=as_param, default=3.0)
+    c: jax.Array = eqx.field(converter=as_param, default=0.0)
+
+    def lagrangian(self, q, qdot, omega):
+        x, y = q[0], q[1]
+        return (
+            0.5 * qdot[0] ** 2 + 0.5 * omega**2 * x**2
+            - 0.5 * self.k1 * x**2 - 0.5 * self.k2 * (x - y) ** 2 - 0.5 * self.k3 * y**2
+        )
+
+    def dissipation(self, q, qdot):
+        return 0.5 * self.c * qdot[1] ** 2
+
+    def undeformed(self):
+        return jnp.zeros(2, dtype=jnp.result_type(self.k1))

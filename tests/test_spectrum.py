@@ -358,3 +358,48 @@ def test_bad_input():
         rj.spectrum(lin, method="qz")
     with pytest.raises(ValueError, match="shape"):
         rj.pencil_spectrum(jnp.eye(2), jnp.zeros((2, 2)), jnp.zeros((3, 3)), jnp.eye(2))
+
+
+# ----------------------------------------------------------------------------------------------
+# Singular mass matrix (massless coordinates)
+
+
+def test_singular_mass_condensed_and_shift_invert():
+    """A massless node (singular M). Undamped: condensed statically (exact Schur complement),
+    structure kept: nu^2 = k1 + k2 k3/(k2 + k3) - omega^2 by hand, the massless coordinate an
+    infinite eigenvalue sorted last. Damped massless node: (lambda^2 + k1 + k2 - omega^2)
+    (c lambda + k2 + k3) = k2^2 (a cubic: three finite eigenvalues), by shift-and-invert,
+    against numpy's roots."""
+    from _linearize_models import MasslessSpring
+
+    k1, k2, k3, w = 1.0, 2.0, 3.0, 0.6
+    lin = rj.linearize(MasslessSpring(k1, k2, k3), jnp.zeros(2), w)
+    assert float(jnp.min(jnp.linalg.eigvalsh(lin.M))) == 0.0
+    sp = lin.spectrum()
+    lam = np.asarray(sp.eigenvalues)
+    np.testing.assert_allclose(lam[0], 1j * np.sqrt(k1 + k2 * k3 / (k2 + k3) - w**2), rtol=1e-13)
+    assert lam[1].real == 0 and np.isinf(lam[1].imag) and sp.route_name == "symmetric"
+    assert rj.stability(lin) == "stable"
+    np.testing.assert_allclose(np.asarray(sp.modes)[:, 0] / np.asarray(sp.modes)[0, 0], [1.0, k2 / (k2 + k3)], rtol=1e-12)
+    # traced path: same
+    np.testing.assert_allclose(jax.jit(lambda l: rj.spectrum(l).eigenvalues)(lin)[0], lam[0], rtol=1e-13)
+    # damped massless node
+    c = 0.4
+    lin = rj.linearize(MasslessSpring(k1, k2, k3, c=c), jnp.zeros(2), w)
+    sp = lin.spectrum()
+    ref = np.roots(np.polymul([1.0, 0.0, k1 + k2 - w**2], [c, k2 + k3]) - np.array([0, 0, 0, k2**2]))
+    full = np.asarray(sp.all_eigenvalues())
+    finite = full[np.isfinite(full)]
+    assert finite.size == 3
+    np.testing.assert_allclose(np.sort_complex(finite), np.sort_complex(ref), rtol=1e-11)
+    # its derivative (d/dc of the growth rate of the oscillatory pair) by the same formula
+    f = lambda cc: rj.linearize(MasslessSpring(k1, k2, k3, c=cc), jnp.zeros(2), w).spectrum().eigenvalues[0].real
+    g = jax.grad(lambda cc: rj.pencil_spectrum(*_mats(cc, k1, k2, k3, w)).eigenvalues[0].real)(c)
+    np.testing.assert_allclose(g, (f(c + 1e-6) - f(c - 1e-6)) / 2e-6, rtol=1e-6)
+
+
+def _mats(c, k1, k2, k3, w):
+    M = jnp.diag(jnp.array([1.0, 0.0]))
+    C = jnp.diag(jnp.stack([jnp.zeros(()), jnp.asarray(c)]))
+    K = jnp.array([[k1 + k2 - w**2, -k2], [-k2, k2 + k3]])
+    return M, C, jnp.zeros((2, 2)), K

@@ -1,0 +1,180 @@
+"""Campbell diagrams (mode tracking through crossings and veering, kinds, continuation along a
+branch) and the comparison helper, against closed forms written by hand here."""
+
+import jax
+import jax.numpy as jnp
+import matplotlib
+import numpy as np
+import pytest
+
+import rotjax as rj
+from rotjax.models import RigidBodySpringMass, UniversalJointPendulum
+
+from _linearize_models import MasslessSpring, OffsetPendulum, TwoOscillators
+
+matplotlib.use("Agg")
+
+WS = jnp.linspace(0.0, 1.9, 77)  # one grid for the small models: shared compilations
+
+
+def two_oscillator_frequencies(k1, k2, a1, a2, eps, w):
+    """Eigenvalues of [[k1 - a1 w^2, eps], [eps, k2 - a2 w^2]] (unit masses): nu^2."""
+    p, q = k1 - a1 * w**2, k2 - a2 * w**2
+    mean, half = (p + q) / 2, np.sqrt(((p - q) / 2) ** 2 + eps**2)
+    return np.sqrt(mean - half), np.sqrt(mean + half)
+
+
+def test_tracking_through_a_crossing():
+    """Uncoupled: nu_x = 1, nu_y = sqrt(2 - w^2/2) cross at w^2 = 2. Tracked by shape, column 0
+    stays the x mode (1 throughout), column 1 the y mode; sorting would swap them."""
+    model = TwoOscillators(k1=1.0, k2=2.0, a1=0.0, a2=0.5, eps=0.0)
+    cd = rj.campbell(model, WS, n_modes=2, kind="undeformed")
+    w = np.asarray(WS)
+    np.testing.assert_allclose(cd.frequencies[:, 0], 1.0, rtol=1e-12)
+    np.testing.assert_allclose(cd.frequencies[:, 1], np.sqrt(2 - 0.5 * w**2), rtol=1e-12)
+    assert np.any(w**2 > 2.0) and np.any(w**2 < 2.0)
+    np.testing.assert_allclose(np.abs(cd.modes[:, 0, 0]), 1.0, atol=1e-12)  # the x mode
+    sorted_ = rj.campbell(model, WS, n_modes=2, kind="undeformed", track=False)
+    after = w**2 > 2.05
+    np.testing.assert_allclose(sorted_.frequencies[after, 0], np.sqrt(2 - 0.5 * w[after] ** 2), rtol=1e-12)
+    assert np.all(cd.stability == 0)
+
+
+def test_tracking_through_veering():
+    """Weakly coupled (eps = 0.05): the frequencies do not cross (veering), the tracked branches
+    follow the closed form continuously, and the shapes exchange (x-like to y-like)."""
+    model = TwoOscillators(k1=1.0, k2=2.0, a1=0.0, a2=0.5, eps=0.05)
+    cd = rj.campbell(model, WS, n_modes=2, kind="undeformed")
+    lo, hi = two_oscillator_frequencies(1.0, 2.0, 0.0, 0.5, 0.05, np.asarray(WS))
+    np.testing.assert_allclose(cd.frequencies[:, 0], lo, rtol=1e-12)
+    np.testing.assert_allclose(cd.frequencies[:, 1], hi, rtol=1e-12)
+    m0 = np.abs(np.asarray(cd.modes[:, :, 0]))
+    assert m0[0, 0] > 0.99 and m0[-1, 1] > 0.9  # starts as x, ends as y
+
+
+def test_uj_pendulum_campbell_trivial_branch():
+    """Exact kind along the branch from q = 0 (trivial: q stays 0, also past the pitchforks):
+    frequencies are the roots of (51) without damping, lambda^2 = (-b +- sqrt(b^2 - 4c))/2,
+    written by hand; stability codes per regime (Prop. 6.1 / Remark 6.2)."""
+    Ix, Iy, Iz = 1.0, 0.9, 0.15
+    ws = jnp.linspace(0.0, 3.0, 61)
+    cd = rj.campbell(UniversalJointPendulum(Ix, Iy, Iz), ws, n_modes=2, kind="exact")
+    np.testing.assert_allclose(cd.q, 0.0, atol=1e-12)
+    a1, a2, g1, g2 = (Iy - Iz) / Ix, (Ix - Iz) / Iy, 1 / Ix, 1 / Iy
+    w = np.asarray(ws)
+    b = g1 + g2 + (1 + a1 * a2) * w**2
+    c = (g1 - a1 * w**2) * (g2 - a2 * w**2)
+    mu = np.stack([(-b - np.sqrt(b * b - 4 * c)) / 2, (-b + np.sqrt(b * b - 4 * c)) / 2], 1)  # lambda^2
+    ref_f = np.sort(np.sqrt(np.maximum(-mu, 0)), axis=1)
+    np.testing.assert_allclose(np.sort(cd.frequencies, axis=1), ref_f, rtol=1e-10, atol=1e-12)
+    ref_g = np.sqrt(np.maximum(mu, 0)).max(1)
+    np.testing.assert_allclose(np.max(cd.growth_rates, axis=1), ref_g, rtol=1e-10, atol=1e-12)
+    w2 = w**2
+    code = np.asarray(cd.stability)
+    assert np.all(code[w2 < 1 / (Ix - Iz) - 1e-3] == 0)
+    assert np.all(code[(w2 > 1 / (Ix - Iz) + 1e-3) & (w2 < 1 / (Iy - Iz) - 1e-3)] == 1)
+    assert np.all(code[w2 > 1 / (Iy - Iz) + 1e-3] == 2)
+    assert cd.labels[0] == "stable"
+
+
+def test_uj_pendulum_campbell_deformed_branch():
+    """Exact kind with one guess per omega on the stable branch phi1 = 0, cos phi2 = c =
+    1/((Ix - Iz) omega^2): frequencies from the hand-derived matrices there (see
+    test_linearize): Ix Iy lambda^4 + (Ix K22 + Iy K11 + G12^2) lambda^2 + K11 K22 = 0."""
+    Ix, Iy, Iz = 1.0, 0.9, 0.15
+    ws = jnp.linspace(1.15, 2.5, 28)
+    w = np.asarray(ws)
+    cc = 1 / ((Ix - Iz) * w**2)
+    assert np.all(cc < 1)
+    guesses = jnp.stack([jnp.zeros_like(ws), 0.9 * jnp.arccos(jnp.asarray(cc))], 1)
+    cd = rj.campbell(UniversalJointPendulum(Ix, Iy, Iz), ws, n_modes=2, kind="exact", guess=guesses)
+    np.testing.assert_allclose(cd.q[:, 1], np.arccos(cc), rtol=1e-9)
+    K11, K22 = cc * (Ix - Iy) / (Ix - Iz), (Ix - Iz) * w**2 * (1 - cc**2)
+    G12 = (Ix + Iy - Iz) * cc * w
+    b, c = (Ix * K22 + Iy * K11 + G12**2) / (Ix * Iy), K11 * K22 / (Ix * Iy)
+    ref = np.sort(np.sqrt(np.stack([(b - np.sqrt(b * b - 4 * c)) / 2, (b + np.sqrt(b * b - 4 * c)) / 2], 1)), 1)
+    np.testing.assert_allclose(np.sort(cd.frequencies, 1), ref, rtol=1e-9)
+    assert np.all(cd.stability == 0)
+    # continuation from one guess follows the same branch
+    cont = rj.campbell(UniversalJointPendulum(Ix, Iy, Iz), ws, n_modes=2, kind="exact", guess=guesses[0])
+    np.testing.assert_allclose(cont.q, cd.q, atol=1e-9)
+
+
+def test_kinds_and_batching_agree_with_pointwise():
+    """Every kind's Campbell frequencies equal the per-point spectra of rj.linearize (the batched,
+    compiled path against the one-at-a-time one); series order 0 is the omega = 0 spectrum."""
+    model = OffsetPendulum(a=0.5, g=1.0)
+    for kind in ("exact", "undeformed", "series"):
+        cd = rj.campbell(model, WS, n_modes=1, kind=kind, order=4)
+        for i in (0, 30, 60):
+            lin = rj.linearize(model, omega=WS[i], kind=kind, order=4)
+            np.testing.assert_allclose(cd.eigenvalues[i, 0], lin.spectrum().eigenvalues[0], rtol=1e-12, atol=1e-14)
+    zero = rj.campbell(model, WS, n_modes=1, kind="series", order=0)
+    np.testing.assert_allclose(zero.frequencies, 1.0, rtol=1e-14)
+
+
+def test_spatial_and_singular_mass():
+    """Spatial model (omegas (N, 3)) along the body y axis: by hand nu^2 = (k - m w^2)/m; a
+    massless node (singular M): nu^2 = k1 + k2 k3/(k2 + k3) - w^2 and only one physical mode."""
+    body = RigidBodySpringMass(I1=3.0, I2=2.0, I3=1.5, k=4.0, x0=1.0)
+    ws = jnp.linspace(0.0, 1.5, 7)
+    om = jnp.stack([jnp.zeros_like(ws), ws, jnp.zeros_like(ws)], 1)
+    cd = rj.campbell(body, om, n_modes=1, kind="exact")
+    np.testing.assert_allclose(cd.frequencies[:, 0], np.sqrt(4.0 - np.asarray(ws) ** 2), rtol=1e-12)
+    np.testing.assert_allclose(cd.q[:, 0], 4.0 / (4.0 - np.asarray(ws) ** 2), rtol=1e-10)
+    np.testing.assert_allclose(cd.rate, ws)
+    sp = rj.campbell(MasslessSpring(1.0, 2.0, 3.0), WS, n_modes=1, kind="undeformed")
+    np.testing.assert_allclose(np.asarray(sp.eigenvalues[:, 0]) ** 2, np.asarray(WS) ** 2 - 2.2, rtol=1e-12, atol=1e-14)
+    assert np.all(np.isinf(np.asarray(rj.linearize(MasslessSpring(), jnp.zeros(2), 0.3).eigenvalues()).imag[[0, -1]]))
+
+
+def test_compare_linearizations():
+    """OffsetPendulum (branch deformed at every omega != 0): exact vs undeformed vs series of
+    order 0, 2, 4. Errors of the series decrease with the order inside the radius of
+    convergence; order 0 is the omega = 0 frequency; the table prints."""
+    model = OffsetPendulum(a=0.5, g=1.0)
+    ws = WS[:25]  # omega <= 0.6
+    cmp = rj.compare_linearizations(model, ws, orders=(0, 2, 4), n_modes=1)
+    assert cmp.kinds == ("exact", "undeformed", "series_0", "series_2", "series_4")
+    e0, e2, e4 = (cmp.rel_error[f"series_{n}"][1:, 0] for n in (0, 2, 4))
+    assert np.all(e2 < e0) and np.all(e4 < e2)
+    # here the leaning of the branch (phi ~ a omega^2 / g) enters K at order omega^4 only:
+    # undeformed = series_2 to O(omega^4), series_4 is better
+    np.testing.assert_allclose(cmp.rel_error["undeformed"][:, 0], cmp.rel_error["series_2"][:, 0], rtol=1e-9, atol=1e-15)
+    assert np.all(cmp.rel_error["undeformed"][1:, 0] > cmp.rel_error["series_4"][1:, 0])
+    np.testing.assert_allclose(cmp.frequencies["series_0"][:, 0], 1.0, rtol=1e-14)
+    np.testing.assert_allclose(cmp.rel_error["series_4"][0], 0.0, atol=1e-14)
+    # error of the order-n series ~ omega^(n+2): slope over small omega
+    w = np.asarray(ws)
+    for n, e in ((0, e0), (2, e2)):
+        sl = np.polyfit(np.log(w[1:8]), np.log(e[:7]), 1)[0]
+        assert abs(sl - (n + 2)) < 0.2, (n, sl)
+    text = cmp.table(every=8)
+    assert "series_2" in text and "mode 1" in text
+    d = cmp.as_dict()
+    assert set(d) >= {"omegas", "frequencies", "rel_error", "max_rel_error"}
+
+
+def test_plot():
+    import matplotlib.pyplot as plt
+
+    cd = rj.campbell(TwoOscillators(eps=0.05), WS, n_modes=2, kind="undeformed")
+    ax = cd.plot(nP=(1, 2))
+    assert len(ax.lines) >= 4
+    ax2 = cd.plot(growth=True)
+    assert ax2.get_ylabel() == "growth rate"
+    plt.close("all")
+
+
+def test_bad_input():
+    model = TwoOscillators()
+    with pytest.raises(ValueError, match="kind"):
+        rj.campbell(model, WS, kind="naive")
+    with pytest.raises(ValueError, match="n_modes"):
+        rj.campbell(model, WS, n_modes=3, kind="undeformed")
+    with pytest.raises(ValueError, match="omegas"):
+        rj.campbell(model, jnp.ones((3, 3)), kind="undeformed")
+    with pytest.raises(ValueError, match="guess"):
+        rj.campbell(model, WS, guess=jnp.zeros((2, 2)))
+    with pytest.raises(rj.RotjaxError, match="did not converge"):
+        rj.campbell(OffsetPendulum(a=0.5), jnp.array([0.5, 5.0, 9.0]), kind="exact", guess=jnp.array([3.0]), max_steps=2)
