@@ -452,7 +452,9 @@ def _code_from_spectrum(sp, K, rtol):
     re = jnp.max(jnp.where(finite, jnp.real(lam), -jnp.inf))
     unstable = re > rtol * scale
     kscale = jnp.maximum(jnp.max(jnp.abs(K)), jnp.finfo(K.dtype).tiny)
-    k_pd = jnp.min(jnp.linalg.eigvalsh(K)) > rtol * kscale
+    # K - rtol * kscale * I positive definite <=> its Cholesky factor is finite (cheaper than eigh)
+    shifted = 0.5 * (K + K.T) - rtol * kscale * jnp.eye(K.shape[-1], dtype=K.dtype)
+    k_pd = jnp.all(jnp.isfinite(jnp.linalg.cholesky(shifted)))
     left = re < -rtol * scale
     return jnp.where(unstable, 1, jnp.where(k_pd | left, 0, 2))
 

@@ -46,7 +46,8 @@ Zero eigenvalues: when ``K`` is numerically singular, eigenvalues with
 :math:`|\lambda| \le` ``zero_tol`` times the spectral scale are set to zero (on the axis).
 
 **Derivatives.** Every route is computed on ``stop_gradient``-ed matrices and the first-order
-perturbation formula is attached to the eigenvalue (its value adds an exact zero),
+perturbation formula is attached to the eigenvalues as their ``jax.custom_jvp`` rule (no cost
+unless differentiated),
 
 .. math:: d\lambda = -\frac{y^H\,(\lambda^2 dM + \lambda\,(dC + dG) + dK)\,x}{y^H(2\lambda M + C + G)x},
 
@@ -328,22 +329,36 @@ def _route_index(M, C, G, K, method):
     return idx
 
 
-def _attach_derivative(lam, x, y, M, C, G, K, M0, C0, G0, K0):
-    """``lam`` plus an exact zero whose derivative is the first-order perturbation formula
-    (infinite eigenvalues are left alone)."""
-    finite = jnp.isfinite(lam)
-    out = lam
-    lam = jnp.where(finite, lam, 0)
-    dm, dd, dk = M - M0, (C + G) - (C0 + G0), K - K0
+def _quad(yh, A, x):
+    """``y_k^H A x_k`` for every column ``k`` (one matrix product)."""
+    return jnp.sum(yh * (A.astype(x.dtype) @ x), axis=0)
+
+
+@jax.custom_jvp
+def _with_derivative(lam, x, y, M, C, G, K):
+    """The eigenvalues ``lam`` (computed elsewhere, no derivative of their own), given the
+    first-order perturbation formula as their derivative with respect to the matrices."""
+    return lam
+
+
+@_with_derivative.defjvp
+def _with_derivative_jvp(primals, tangents):
+    lam, x, y, M, C, G, K = primals
+    dM, dC, dG, dK = tangents[3:]
+    finite = jnp.isfinite(lam)  # infinite eigenvalues (massless coordinates): no derivative
+    lam0 = jnp.where(finite, lam, 0)
     yh = jnp.conj(y)
-    num = (
-        lam**2 * jnp.einsum("ik,ij,jk->k", yh, dm, x)
-        + lam * jnp.einsum("ik,ij,jk->k", yh, dd, x)
-        + jnp.einsum("ik,ij,jk->k", yh, dk, x)
-    )
-    den = 2 * lam * jnp.einsum("ik,ij,jk->k", yh, M0, x) + jnp.einsum("ik,ij,jk->k", yh, C0 + G0, x)
+    num = lam0**2 * _quad(yh, dM, x) + lam0 * _quad(yh, dC + dG, x) + _quad(yh, dK, x)
+    den = 2 * lam0 * _quad(yh, M, x) + _quad(yh, C + G, x)
     den = jnp.where(jnp.abs(den) > 0, den, 1)
-    return jnp.where(finite, lam - num / den, out)
+    return lam, jnp.where(finite, -num / den, 0).astype(lam.dtype)
+
+
+def _attach_derivative(lam, x, y, M, C, G, K):
+    """``lam`` with the derivative of the left/right eigenvector formula (``x``, ``y`` are
+    right and left pencil eigenvectors; nothing is computed unless differentiated)."""
+    sg = jax.lax.stop_gradient
+    return _with_derivative(sg(lam), sg(x), sg(y), M, C, G, K)
 
 
 def _solve(M, C, G, K, idx, method, krein_tol, zero_tol, mass_mode):
@@ -416,8 +431,8 @@ def _solve(M, C, G, K, idx, method, krein_tol, zero_tol, mass_mode):
     order = jnp.lexsort((-jnp.real(lam), jnp.imag(lam)))
     lam, x, y, on, krein = lam[order], x[:, order], y[:, order], on[order], krein[order]
     x, y = _normalise(x), _normalise(y)
-    lam = _attach_derivative(lam, x, y, M, C, G, K, M0, C0, G0, K0)
-    flam = _attach_derivative(flam, _normalise(fx), _normalise(fy), M, C, G, K, M0, C0, G0, K0)
+    lam = _attach_derivative(lam, x, y, M, C, G, K)
+    flam = _attach_derivative(flam, _normalise(fx), _normalise(fy), M, C, G, K)
     return Spectrum(lam, x, y, on, krein, jnp.asarray(idx, jnp.int32), _sort_all(flam))
 
 

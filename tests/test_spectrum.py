@@ -177,6 +177,7 @@ def test_structured_route_exactly_imaginary_where_generic_is_not():
     real parts of either sign (~1e-15); the Krein route gives exactly zero. float32: the generic
     route's round-off (~1e-6) exceeds the default rtol at about a third of the points, which it
     would call unstable; the structured route says 'linearly stable' everywhere."""
+    lams = {}
     for dtype, spurious in ((jnp.float64, 1e-16), (jnp.float32, 1e-7)):
         model = UniversalJointPendulum(jnp.asarray(1.0, dtype), jnp.asarray(0.9, dtype), jnp.asarray(0.15, dtype))
         ws = OMEGAS.astype(dtype)
@@ -192,6 +193,12 @@ def test_structured_route_exactly_imaginary_where_generic_is_not():
         np.testing.assert_allclose(lam_s.imag[reg], ref, rtol=20 * float(jnp.finfo(dtype).eps) ** 0.5)
         if dtype == jnp.float32:
             assert np.mean(code_g == 1) > 0.1  # spurious instability of the generic route
+        lams[dtype] = lam_s
+    # float32 accuracy of the structured spectrum against float64 (|lambda| > 0.05): measured
+    # 1.3e-6 at worst (a small frequency near the pitchfork), 1e-7 median
+    big = np.abs(lams[jnp.float64]) > 0.05
+    err = np.abs(lams[jnp.float32] - lams[jnp.float64]) / np.abs(lams[jnp.float64])
+    assert np.max(err[big]) < 5e-6 and np.median(err[big]) < 5e-7
 
 
 @pytest.mark.parametrize("case", ["symmetric", "definite"])
@@ -403,3 +410,36 @@ def _mats(c, k1, k2, k3, w):
     C = jnp.diag(jnp.stack([jnp.zeros(()), jnp.asarray(c)]))
     K = jnp.array([[k1 + k2 - w**2, -k2], [-k2, k2 + k3]])
     return M, C, jnp.zeros((2, 2)), K
+
+
+def test_inverted_pendulum_flutter_and_sleeping_top():
+    """Where (52) does fail: the inverted equilibrium phi = (0, pi) of the universal-joint
+    pendulum. There (by hand, from (44)) M = diag(Ix, Iy), G12 = -(Ix + Iy - Iz) omega,
+    K = diag(-1 - (Iy - Iz) omega^2, -1 - (Ix - Iz) omega^2): (49)-(50) with gravity reversed, K
+    negative definite at every omega. For Ix = Iy = I the discriminant of the biquadratic is
+    negative, a complex quadruple (flutter), exactly when omega^2 < 4 I / Iz^2 (h^2 - 4 I (I - Iz)
+    = Iz^2): Maxwell's sleeping-top condition; above it the spectrum is purely imaginary
+    (gyroscopic stabilisation, structurally on the axis)."""
+    I, Iz = 1.0, 0.25
+    model = UniversalJointPendulum(I, I, Iz)
+    w_s = 2 * np.sqrt(I) / Iz
+    q = jnp.array([0.0, np.pi])
+    for w in (0.5, 4.0, 0.97 * w_s, 1.03 * w_s, 12.0):
+        lin = rj.linearize(model, q, w)
+        h = 2 * I - Iz
+        np.testing.assert_allclose(lin.G[0, 1], -h * w, rtol=1e-12)
+        np.testing.assert_allclose(jnp.diag(lin.K), [-1 - (I - Iz) * w**2] * 2, rtol=1e-12)
+        sp = lin.spectrum()
+        lam = np.asarray(sp.eigenvalues)
+        b = (2 * I * (-1 - (I - Iz) * w**2) + h**2 * w**2) / I**2
+        c = ((-1 - (I - Iz) * w**2) / I) ** 2
+        if w < w_s:
+            assert b * b - 4 * c < 0
+            assert np.all(np.abs(lam.real) > 1e-6) and np.all(np.abs(lam.imag) > 1e-6)  # quadruple
+            assert rj.stability(lin) == "unstable"
+        else:
+            assert b * b - 4 * c > 0
+            assert np.all(lam.real == 0) and bool(jnp.all(sp.on_axis))
+            assert rj.stability(lin) == "linearly_stable"
+            ref = np.sqrt(np.sort([(b - np.sqrt(b * b - 4 * c)) / 2, (b + np.sqrt(b * b - 4 * c)) / 2]))
+            np.testing.assert_allclose(lam.imag, ref, rtol=1e-9)

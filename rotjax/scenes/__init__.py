@@ -27,3 +27,4 @@ def scene(name: str):
 from . import foundation  # noqa: E402,F401
 from . import equilibria  # noqa: E402,F401
 from . import string  # noqa: E402,F401
+from . import spectra  # noqa: E402,F401
