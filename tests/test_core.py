@@ -12,6 +12,8 @@ from rotjax import models
 RNG = np.random.default_rng(7)
 
 
+@jax.jit
+@jax.vmap
 def _power_balance(model, q, qd, w, wd):
     """(dE/dt along the motion, -qdot.dD/dqdot - omega_dot dL/domega) for the Jacobi integral."""
     qdd = rj.acceleration(model, q, qd, w, omega_dot=wd)
@@ -31,12 +33,12 @@ PRESCRIBED = {
 def test_jacobi_integral_power_balance(name):
     """dh/dt = -qdot.D_qdot - omega_dot L_omega: energy conserved for constant omega, no damping."""
     model = PRESCRIBED[name]
-    n = model.n_dof
-    for _ in range(3):
-        q, qd = jnp.asarray(RNG.uniform(-1, 1, n)), jnp.asarray(RNG.normal(size=n))
-        w, wd = RNG.uniform(-2, 2), RNG.normal()
-        de, want = _power_balance(model, q, qd, w, wd)
-        np.testing.assert_allclose(de, want, rtol=1e-10, atol=1e-11)
+    n, k = model.n_dof, 3
+    models_ = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (k, *jnp.shape(x))), model)
+    q, qd = jnp.asarray(RNG.uniform(-1, 1, (k, n))), jnp.asarray(RNG.normal(size=(k, n)))
+    w, wd = jnp.asarray(RNG.uniform(-2, 2, k)), jnp.asarray(RNG.normal(size=k))
+    de, want = _power_balance(models_, q, qd, w, wd)
+    np.testing.assert_allclose(de, want, rtol=1e-10, atol=1e-11)
 
 
 @jax.jit
@@ -160,11 +162,12 @@ def test_float32_runs_in_float32_and_its_accuracy():
     chain32 = models.PlanarChain(8, l=jnp.ones(8, f32), m=jnp.ones(8, f32), k=jnp.ones(8, f32), d=jnp.full(8, 0.1, f32), g=jnp.asarray(9.81, f32))
     q = RNG.uniform(-0.5, 0.5, 8)
     qd = RNG.normal(size=8)
-    a32 = rj.acceleration(chain32, jnp.asarray(q, f32), jnp.asarray(qd, f32), jnp.asarray(1.3, f32))
-    a64 = rj.acceleration(chain64, jnp.asarray(q), jnp.asarray(qd), 1.3)
+    acc = jax.jit(rj.acceleration)
+    a32 = acc(chain32, jnp.asarray(q, f32), jnp.asarray(qd, f32), jnp.asarray(1.3, f32))
+    a64 = acc(chain64, jnp.asarray(q), jnp.asarray(qd), jnp.asarray(1.3))
     assert a32.dtype == jnp.float32
     rel = float(jnp.linalg.norm(a32 - a64) / jnp.linalg.norm(a64))
-    cond = float(jnp.linalg.cond(rj.mass_matrix(chain64, jnp.asarray(q), 1.3)))
+    cond = float(jnp.linalg.cond(jax.jit(rj.mass_matrix)(chain64, jnp.asarray(q), jnp.asarray(1.3))))
     eps = float(jnp.finfo(f32).eps)
     # backward-stable solve: error ~ cond(M) eps; measured rel ~1e-4 with cond ~ 1.3e4 here
     assert rel < 10 * cond * eps, (rel, cond)

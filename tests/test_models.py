@@ -153,21 +153,23 @@ def test_uj_chain_reduces_to_pendulum_and_to_planar_chain():
     jx, jy, jz = 0.4, 0.3, 0.02
     chain1 = models.UniversalJointChain(1, l=l, m=m, inertia=[jx, jy, jz], k=0.0, g=g)
     pend = models.UniversalJointPendulum(Ix=jx + m * l**2 / 4, Iy=jy + m * l**2 / 4, Iz=jz, mgl=m * g * l / 2)
-    for _ in range(3):
-        q, qd, w = jnp.asarray(RNG.uniform(-1, 1, 2)), jnp.asarray(RNG.normal(size=2)), RNG.uniform(-2, 2)
-        np.testing.assert_allclose(chain1.lagrangian(q, qd, w), pend.lagrangian(q, qd, w), rtol=1e-12)
+    lag = jax.jit(jax.vmap(lambda mdl, a, b, c: mdl.lagrangian(a, b, c), in_axes=(None, 0, 0, 0)))
+    q, qd, w = (jnp.asarray(RNG.uniform(-1, 1, (3, 2))), jnp.asarray(RNG.normal(size=(3, 2))), jnp.asarray(RNG.uniform(-2, 2, 3)))
+    np.testing.assert_allclose(lag(chain1, q, qd, w), lag(pend, q, qd, w), rtol=1e-12)
     ls, ms, ks = np.array([1.0, 0.6]), np.array([1.0, 0.5]), np.array([0.5, 2.0])
     ujc = models.UniversalJointChain(2, l=ls, m=ms, inertia=np.stack([ms * ls**2 / 12, ms * ls**2 / 12, 0 * ms], -1), k=ks, d=0.1, g=g)
     pc = models.PlanarChain(2, l=ls, m=ms, k=ks, d=0.1, g=g)
     phi1, phi1d = RNG.uniform(-1, 1, 2), RNG.normal(size=2)
     q = jnp.asarray(np.stack([phi1, np.zeros(2)], -1).ravel())
     qd = jnp.asarray(np.stack([phi1d, np.zeros(2)], -1).ravel())
-    acc = np.asarray(rj.acceleration(ujc, q, qd, 0.8))
-    np.testing.assert_allclose(acc[0::2], rj.acceleration(pc, jnp.asarray(phi1), jnp.asarray(phi1d), 0.8), rtol=1e-11)
+    accel = jax.jit(rj.acceleration)
+    w = jnp.asarray(0.8)
+    acc = np.asarray(accel(ujc, q, qd, w))
+    np.testing.assert_allclose(acc[0::2], accel(pc, jnp.asarray(phi1), jnp.asarray(phi1d), w), rtol=1e-11)
     # out of the plane only the Coriolis force acts (the planar chain's constraint reaction): none at rest
     assert np.max(np.abs(acc[1::2])) > 1e-3
-    np.testing.assert_allclose(rj.acceleration(ujc, q, jnp.zeros(4), 0.8)[1::2], 0.0, atol=1e-12)
-    gyro = np.asarray(rj.gyroscopic_matrix(ujc, jnp.zeros(4), 0.8))
+    np.testing.assert_allclose(accel(ujc, q, jnp.zeros(4), w)[1::2], 0.0, atol=1e-12)
+    gyro = np.asarray(jax.jit(rj.gyroscopic_matrix)(ujc, jnp.zeros(4), w))
     assert np.max(np.abs(gyro)) > 0.1 and np.allclose(gyro, -gyro.T)
 
 
