@@ -111,9 +111,8 @@ def _batched_about(model, qs, omegas, rotation, kind):
     return jax.vmap(lambda q, w: lin_._about(model, q, w, rotation, kind))(qs, omegas)
 
 
-@eqx.filter_jit
 def _series_coefficients(model, order, rotation):
-    return lin_.linearization_series(model, order=order, rotation=rotation)
+    return lin_.linearization_series(model, order=order, rotation=rotation)  # compiled inside
 
 
 @eqx.filter_jit
@@ -220,8 +219,8 @@ def _linearizations(model, omegas, kind, order, guess, rotation, options, throw)
 def _resolve_method(lins, method):
     if method != "auto":
         return method
-    c0 = bool(jnp.all(lins.C == 0))
-    g0 = bool(jnp.all(lins.G == 0))
+    c0 = not np.asarray(lins.C).any()
+    g0 = not np.asarray(lins.G).any()
     return "symmetric" if (c0 and g0) else ("gyroscopic" if c0 else "generic")
 
 
@@ -285,7 +284,8 @@ def campbell(
       shape, continued with warm starts; ``guess`` may also be one guess per omega, shape
       ``(N, n)``, or a function of omega, then each point is solved separately), ``'undeformed'``
       or ``'series'`` (truncated at ``order``).
-    - ``n_modes``: how many modes to follow (the lowest at ``omegas[0]``; ``None``: all).
+    - ``n_modes``: how many modes to follow (the lowest at ``omegas[0]``; at most the number
+      of modes, larger values are clamped; ``None``: all).
     - ``method``: spectrum route (:func:`rotjax.spectrum`), decided once from the structure.
     - ``track``: follow modes by shape (MAC); ``False`` sorts by frequency at each omega.
     - ``throw``: raise :class:`~rotjax.RotjaxError` if an equilibrium solve fails.
@@ -306,8 +306,9 @@ def campbell(
     m = lins.M.shape[-1]
     if n_modes is None:
         n_modes = m
-    if not isinstance(n_modes, int) or not 1 <= n_modes <= m:
-        raise ValueError(f"'n_modes' must be an integer between 1 and {m}, got {n_modes!r}")
+    if not isinstance(n_modes, int) or n_modes < 1:
+        raise ValueError(f"'n_modes' must be a positive integer (or None: all), got {n_modes!r}")
+    n_modes = min(n_modes, m)
     sp, codes = _spectra(lins, method)
     lam = np.asarray(sp.eigenvalues)
     N = lam.shape[0]

@@ -62,6 +62,7 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax.scipy.linalg import solve_triangular
 
 SYMMETRIC, GYRO_DEFINITE, GYRO_KREIN, GENERIC = 0, 1, 2, 3
@@ -312,21 +313,26 @@ def _k_definite(M, K):
 
 
 def _route_index(M, C, G, K, method):
-    """Route index: a Python int when it can be decided at trace time, else a traced int."""
+    """Route index: a Python int when the matrices are concrete (decided with numpy, nothing
+    compiled), else a traced int."""
     if method == "generic":
         return GENERIC
-    c0, g0 = jnp.all(C == 0), jnp.all(G == 0)
     if method == "symmetric":
         return SYMMETRIC
-    kpd = _k_definite(M, K)
-    gyro = jnp.where(kpd, GYRO_DEFINITE, GYRO_KREIN)
+    if _is_concrete(M, C, G, K):
+        M, C, G, K = (np.asarray(a, dtype=np.float64) for a in (M, C, G, K))
+        kev = np.linalg.eigvalsh(0.5 * (K + K.T))
+        kscale = max(float(np.max(np.abs(kev))), np.finfo(float).tiny)
+        kpd = float(np.min(kev)) > 100 * K.shape[-1] * float(jnp.finfo(jnp.result_type(float)).eps) * kscale
+        gyro = GYRO_DEFINITE if kpd else GYRO_KREIN
+        if method == "gyroscopic":
+            return gyro
+        return (SYMMETRIC if not G.any() else gyro) if not C.any() else GENERIC
+    c0, g0 = jnp.all(C == 0), jnp.all(G == 0)
+    gyro = jnp.where(_k_definite(M, K), GYRO_DEFINITE, GYRO_KREIN)
     if method == "gyroscopic":
-        idx = gyro
-    else:
-        idx = jnp.where(c0, jnp.where(g0, SYMMETRIC, gyro), GENERIC)
-    if _is_concrete(idx):
-        return int(idx)
-    return idx
+        return gyro
+    return jnp.where(c0, jnp.where(g0, SYMMETRIC, gyro), GENERIC)
 
 
 def _quad(yh, A, x):
@@ -437,15 +443,24 @@ def _solve(M, C, G, K, idx, method, krein_tol, zero_tol, mass_mode):
 
 
 def _mass_mode(M, C, G, K):
-    """Concrete: 0 regular ``M``, 1 massless coordinates to condense, 2 singular ``M`` with
-    damping/gyroscopic terms on its null space."""
-    Mt, Kt, T, P, has, algebraic = _condense_jit(M, C, G, K)
-    if not bool(has):
+    """Concrete (numpy, nothing compiled): 0 regular ``M``, 1 massless coordinates to condense,
+    2 singular ``M`` with damping/gyroscopic terms on its null space; and the matrices whose
+    structure decides the route."""
+    M, C, G, K = (np.asarray(a, dtype=np.float64) for a in (M, C, G, K))
+    n = M.shape[-1]
+    eps = float(jnp.finfo(jnp.result_type(float)).eps)
+    mev, U = np.linalg.eigh(0.5 * (M + M.T))
+    mmax = max(float(np.max(np.abs(mev))), np.finfo(float).tiny)
+    massless = mev <= 100 * n * eps * mmax
+    if not massless.any():
         return 0, M, K
-    return (1, Mt, Kt) if bool(algebraic) else (2, M, K)
-
-
-_condense_jit = jax.jit(_condense)
+    N = U[:, massless]
+    scale = np.linalg.norm(C) + np.linalg.norm(G) + mmax
+    if np.linalg.norm(C @ N) + np.linalg.norm(G @ N) > 1e3 * n * eps * scale:
+        return 2, M, K
+    R = U[:, ~massless]
+    Kr = R.T @ K @ R - R.T @ K @ N @ np.linalg.solve(N.T @ K @ N, N.T @ K @ R)
+    return 1, R.T @ M @ R, Kr
 
 
 _solve_jit = eqx.filter_jit(_solve)
@@ -468,7 +483,7 @@ def pencil_spectrum(M, C, G, K, *, method: str = "auto", krein_tol=None, zero_to
     dtype = jnp.result_type(M, C, G, K)
     if not jnp.issubdtype(dtype, jnp.floating):
         dtype = jnp.result_type(float)
-    M, C, G, K = (a.astype(dtype) for a in (M, C, G, K))
+    M, C, G, K = (a if a.dtype == dtype else a.astype(dtype) for a in (M, C, G, K))
     n = M.shape[-1]
     for name, a in (("M", M), ("C", C), ("G", G), ("K", K)):
         if a.shape != (n, n):

@@ -57,7 +57,7 @@ def test_uj_pendulum_campbell_trivial_branch():
     frequencies are the roots of (51) without damping, lambda^2 = (-b +- sqrt(b^2 - 4c))/2,
     written by hand; stability codes per regime (Prop. 6.1 / Remark 6.2)."""
     Ix, Iy, Iz = 1.0, 0.9, 0.15
-    ws = jnp.linspace(0.0, 3.0, 61)
+    ws = jnp.linspace(0.0, 3.0, WS.shape[0])
     cd = rj.campbell(UniversalJointPendulum(Ix, Iy, Iz), ws, n_modes=2, kind="exact")
     np.testing.assert_allclose(cd.q, 0.0, atol=1e-12)
     a1, a2, g1, g2 = (Iy - Iz) / Ix, (Ix - Iz) / Iy, 1 / Ix, 1 / Iy
@@ -82,7 +82,7 @@ def test_uj_pendulum_campbell_deformed_branch():
     1/((Ix - Iz) omega^2): frequencies from the hand-derived matrices there (see
     test_linearize): Ix Iy lambda^4 + (Ix K22 + Iy K11 + G12^2) lambda^2 + K11 K22 = 0."""
     Ix, Iy, Iz = 1.0, 0.9, 0.15
-    ws = jnp.linspace(1.15, 2.5, 28)
+    ws = jnp.linspace(1.15, 2.5, WS.shape[0])
     w = np.asarray(ws)
     cc = 1 / ((Ix - Iz) * w**2)
     assert np.all(cc < 1)
@@ -105,9 +105,9 @@ def test_kinds_and_batching_agree_with_pointwise():
     compiled path against the one-at-a-time one); series order 0 is the omega = 0 spectrum."""
     model = OffsetPendulum(a=0.5, g=1.0)
     for kind in ("exact", "undeformed", "series"):
-        cd = rj.campbell(model, WS, n_modes=1, kind=kind, order=4)
+        cd = rj.campbell(model, WS, n_modes=1, kind=kind, order=6)  # order 6: test_linearize's series
         for i in (0, 30, 60):
-            lin = rj.linearize(model, omega=WS[i], kind=kind, order=4)
+            lin = rj.linearize(model, omega=WS[i], kind=kind, order=6)
             np.testing.assert_allclose(cd.eigenvalues[i, 0], lin.spectrum().eigenvalues[0], rtol=1e-12, atol=1e-14)
     zero = rj.campbell(model, WS, n_modes=1, kind="series", order=0)
     np.testing.assert_allclose(zero.frequencies, 1.0, rtol=1e-14)
@@ -133,11 +133,11 @@ def test_compare_linearizations():
     order 0, 2, 4. Errors of the series decrease with the order inside the radius of
     convergence; order 0 is the omega = 0 frequency; the table prints."""
     model = OffsetPendulum(a=0.5, g=1.0)
-    ws = WS[:25]  # omega <= 0.6
-    cmp = rj.compare_linearizations(model, ws, orders=(0, 2, 4), n_modes=1)
-    assert cmp.kinds == ("exact", "undeformed", "series_0", "series_2", "series_4")
-    e0, e2, e4 = (cmp.rel_error[f"series_{n}"][1:, 0] for n in (0, 2, 4))
-    assert np.all(e2 < e0) and np.all(e4 < e2)
+    ws = jnp.linspace(0.0, 0.6, WS.shape[0])
+    cmp = rj.compare_linearizations(model, ws, orders=(0, 2, 4, 6), n_modes=1)
+    assert cmp.kinds == ("exact", "undeformed", "series_0", "series_2", "series_4", "series_6")
+    e0, e2, e4, e6 = (cmp.rel_error[f"series_{n}"][1:, 0] for n in (0, 2, 4, 6))
+    assert np.all(e2 < e0) and np.all(e4 < e2) and np.all(e6[e4 > 1e-13] < e4[e4 > 1e-13])
     # here the leaning of the branch (phi ~ a omega^2 / g) enters K at order omega^4 only:
     # undeformed = series_2 to O(omega^4), series_4 is better
     np.testing.assert_allclose(cmp.rel_error["undeformed"][:, 0], cmp.rel_error["series_2"][:, 0], rtol=1e-9, atol=1e-15)
@@ -147,7 +147,7 @@ def test_compare_linearizations():
     # error of the order-n series ~ omega^(n+2): slope over small omega
     w = np.asarray(ws)
     for n, e in ((0, e0), (2, e2)):
-        sl = np.polyfit(np.log(w[1:8]), np.log(e[:7]), 1)[0]
+        sl = np.polyfit(np.log(w[1:20]), np.log(e[:19]), 1)[0]
         assert abs(sl - (n + 2)) < 0.2, (n, sl)
     text = cmp.table(every=8)
     assert "series_2" in text and "mode 1" in text
@@ -171,7 +171,8 @@ def test_bad_input():
     with pytest.raises(ValueError, match="kind"):
         rj.campbell(model, WS, kind="naive")
     with pytest.raises(ValueError, match="n_modes"):
-        rj.campbell(model, WS, n_modes=3, kind="undeformed")
+        rj.campbell(model, WS, n_modes=0, kind="undeformed")
+    assert rj.campbell(model, WS[:3], n_modes=4, kind="undeformed").frequencies.shape == (3, 2)  # clamped
     with pytest.raises(ValueError, match="omegas"):
         rj.campbell(model, jnp.ones((3, 3)), kind="undeformed")
     with pytest.raises(ValueError, match="guess"):

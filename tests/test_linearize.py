@@ -90,7 +90,7 @@ def test_kinds_uj_beyond_first_pitchfork():
     _, _, K = uj_normalised_49_50(Ix, Iy, Iz, 0.02, 0.02, w)
     np.testing.assert_allclose(np.diag([1 / Ix, 1 / Iy]) @ np.asarray(und.K), K, atol=1e-14)
     assert rj.stability(und) == "unstable"
-    ser = rj.linearize(model, omega=w, kind="series", order=2)
+    ser = rj.linearize(model, omega=w, kind="series", order=3)  # order 3: shares test_series_uj_pendulum's compilation
     for a, b in zip((ser.M, ser.C, ser.G, ser.K), (und.M, und.C, und.G, und.K)):
         np.testing.assert_allclose(a, b, atol=1e-13)
 
@@ -181,8 +181,8 @@ def test_series_uj_pendulum():
     np.testing.assert_allclose(ser.K[1::2], 0.0, atol=1e-14)
     np.testing.assert_allclose(ser.G[0::2], 0.0, atol=1e-14)
     # linearize_series: same fields
-    ls = rj.linearize_series(model, w, order=2)
-    assert ls.kind == "series" and ls.order == 2
+    ls = rj.linearize_series(model, w, order=3)
+    assert ls.kind == "series" and ls.order == 3
     np.testing.assert_allclose(ls.K, ex.K, atol=1e-13)
 
 
@@ -200,10 +200,10 @@ def test_series_scan_model_nested_jvp_fallback():
 
 def test_series_jet_and_nested_jvp_agree():
     model = OffsetPendulum(a=0.3, g=2.0)
-    a = rj.linearization_series(model, order=3, taylor="jet")
+    a = rj.linearization_series(model, order=ORDER)  # Taylor mode (jet): the same compilation as offset_series
     b = rj.linearization_series(model, order=3, taylor="jvp")
     for x, y in zip((a.M, a.G, a.K, a.q), (b.M, b.G, b.K, b.q)):
-        np.testing.assert_allclose(x, y, atol=1e-13)
+        np.testing.assert_allclose(x[:4], y, atol=1e-13)
 
 
 # ----------------------------------------------------------------------------------------------

@@ -43,7 +43,7 @@ def discriminant_52(Ix, Iy, Iz, w2):
 
 
 @eqx.filter_jit
-def uj_spectra(model, omegas, method="auto"):
+def uj_spectra(model, omegas, method):
     """Spectra at q = 0 over omegas (vmapped, traced route: the lax.switch path)."""
     q0 = jnp.zeros(2, omegas.dtype)
 
@@ -72,7 +72,7 @@ OMEGAS = jnp.linspace(0.0, 3.5, 141)  # one grid for every uj_spectra call: one 
 @pytest.mark.parametrize("p", PENDULUMS)
 def test_spectrum_satisfies_51(p):
     """All four eigenvalues are roots of (51) to 1e-10 (relative), at every omega."""
-    full, *_ = uj_spectra(UniversalJointPendulum(*p), OMEGAS)
+    full, *_ = uj_spectra(UniversalJointPendulum(*p), OMEGAS, "auto")
     full = np.asarray(full)
     for w, lam in zip(np.asarray(OMEGAS), full):
         c = coefficients_51(*p, w)
@@ -105,7 +105,7 @@ def test_discriminant_52_never_negative():
     assert np.all(h[ok] >= np.sqrt(I[ok, 0] * (I[ok, 0] - I[ok, 2])) + np.sqrt(I[ok, 1] * (I[ok, 1] - I[ok, 2])))
     # the spectrum: lambda^2 real for all eigenvalues (purely imaginary or real), for a few inertias
     for Ix, Iy, Iz in [(1.0, 0.9, 0.15), (1.0, 3.0, 3.2), (1.0, 0.3, 0.7), (1.0, 1.0, 1.9), (2.0, 0.4, 1.7)]:
-        full, lam, on, krein, code = uj_spectra(UniversalJointPendulum(Ix, Iy, Iz), OMEGAS)
+        full, lam, on, krein, code = uj_spectra(UniversalJointPendulum(Ix, Iy, Iz), OMEGAS, "auto")
         lam = np.asarray(lam)
         assert np.all(np.isreal(lam) | np.asarray(on)), (Ix, Iy, Iz)
 
@@ -125,7 +125,7 @@ def test_52_regimes():
     w2 = np.asarray(OMEGAS) ** 2
     # Ix > Iy > Iz
     Ix, Iy, Iz = 1.0, 0.9, 0.15
-    _, lam, on, krein, code = (np.asarray(a) for a in uj_spectra(UniversalJointPendulum(Ix, Iy, Iz), OMEGAS))
+    _, lam, on, krein, code = (np.asarray(a) for a in uj_spectra(UniversalJointPendulum(Ix, Iy, Iz), OMEGAS, "auto"))
     lo, hi = 1 / (Ix - Iz), 1 / (Iy - Iz)
     below, mid, above = w2 < lo - 1e-3, (w2 > lo + 1e-3) & (w2 < hi - 1e-3), w2 > hi + 1e-3
     assert np.all(code[below] == 0) and np.all(on[below])
@@ -135,11 +135,11 @@ def test_52_regimes():
     assert np.all(np.sort(krein[above], axis=1) == [-1, 1])
     assert np.all(krein[below] == 1)
     # Iy < Iz < Ix: never restabilised
-    _, lam, on, krein, code = (np.asarray(a) for a in uj_spectra(UniversalJointPendulum(1.0, 0.4, 0.7), OMEGAS))
+    _, lam, on, krein, code = (np.asarray(a) for a in uj_spectra(UniversalJointPendulum(1.0, 0.4, 0.7), OMEGAS, "auto"))
     beyond = w2 > 1 / (1.0 - 0.7) + 1e-3
     assert np.all(code[beyond] == 1) and np.all(code[w2 < 1 / 0.3 - 1e-3] == 0)
     # Iz > Ix >= Iy: always stable
-    _, lam, on, krein, code = (np.asarray(a) for a in uj_spectra(UniversalJointPendulum(1.0, 0.8, 1.5), OMEGAS))
+    _, lam, on, krein, code = (np.asarray(a) for a in uj_spectra(UniversalJointPendulum(1.0, 0.8, 1.5), OMEGAS, "auto"))
     assert np.all(code == 0) and np.all(on)
 
 
@@ -179,7 +179,10 @@ def test_structured_route_exactly_imaginary_where_generic_is_not():
     would call unstable; the structured route says 'linearly stable' everywhere."""
     lams = {}
     for dtype, spurious in ((jnp.float64, 1e-16), (jnp.float32, 1e-7)):
-        model = UniversalJointPendulum(jnp.asarray(1.0, dtype), jnp.asarray(0.9, dtype), jnp.asarray(0.15, dtype))
+        if dtype == jnp.float64:  # python floats, as in the other tests: the same compilation
+            model = UniversalJointPendulum(1.0, 0.9, 0.15)
+        else:
+            model = UniversalJointPendulum(*(jnp.asarray(v, dtype) for v in (1.0, 0.9, 0.15)))
         ws = OMEGAS.astype(dtype)
         reg = np.asarray(ws, float) ** 2 > 1 / (0.9 - 0.15) + 1e-3
         lam_g, code_g = _generic_reference(model, ws[reg])
@@ -348,7 +351,7 @@ def test_traced_route_matches_concrete():
     """Under jit/vmap the route is a lax.switch on the structure (uj_spectra): same spectrum and
     route as the concrete calls, which choose the route before compiling."""
     model = UniversalJointPendulum(1.0, 0.9, 0.15)
-    full, lam, on, krein, code = uj_spectra(model, OMEGAS)
+    full, lam, on, krein, code = uj_spectra(model, OMEGAS, "auto")
     for i in (10, 50, 100):
         lin = rj.linearize(model, jnp.zeros(2), OMEGAS[i])
         sp = lin.spectrum()
@@ -401,7 +404,7 @@ def test_singular_mass_condensed_and_shift_invert():
     np.testing.assert_allclose(np.sort_complex(finite), np.sort_complex(ref), rtol=1e-11)
     # its derivative (d/dc of the growth rate of the oscillatory pair) by the same formula
     f = lambda cc: rj.linearize(MasslessSpring(k1, k2, k3, c=cc), jnp.zeros(2), w).spectrum().eigenvalues[0].real
-    g = jax.grad(lambda cc: rj.pencil_spectrum(*_mats(cc, k1, k2, k3, w)).eigenvalues[0].real)(c)
+    g = jax.jit(jax.grad(lambda cc: rj.pencil_spectrum(*_mats(cc, k1, k2, k3, w), method="generic").eigenvalues[0].real))(c)
     np.testing.assert_allclose(g, (f(c + 1e-6) - f(c - 1e-6)) / 2e-6, rtol=1e-6)
 
 
