@@ -145,7 +145,7 @@ def campbell_chain(outdir):
     import matplotlib.pyplot as plt
 
     chain = PlanarChain(4, k=0.5)
-    ws = jnp.linspace(0.0, 1.6, 81)
+    ws = jnp.linspace(0.0, 1.6, 49)
     cds = _kinds(chain, ws, 4)
     fig, ax = plt.subplots(figsize=(6, 4))
     _overlay(ax, cds, nP=(1, 2))
@@ -153,7 +153,7 @@ def campbell_chain(outdir):
     fig.tight_layout()
     fig.savefig(outdir / "campbell_chain.png", dpi=120)
     plt.close(fig)
-    cmp = compare_linearizations(chain, ws[::8], orders=(0, 2), n_modes=4)
+    cmp = compare_linearizations(chain, ws[::6], orders=(0, 2), n_modes=4)
     ex = np.asarray(cds["exact"].frequencies)
     un = np.asarray(cds["undeformed"].frequencies)
     return {
