@@ -493,6 +493,9 @@ def test_tip_and_fields_of_an_interpolated_shape():
         q = jnp.asarray(np.concatenate([u1, u2]))
         assert q.shape == (model.n_dof,) and s1 == 7
         np.testing.assert_allclose(np.asarray(model.tip(q)), [l + a * l**2, b * l**3], rtol=1e-14)
+        line = np.asarray(model.centerline(q, 5))  # Hermite cubics reproduce these fields exactly
+        xs = np.linspace(0, l, 13)
+        np.testing.assert_allclose(line, np.stack([xs + a * xs**2, b * xs**3], -1), atol=1e-15)
         eps1, gamma = model.strains(q, xi=np.array([0.0]))
         x = l * (np.arange(3) + 0.5) / 3
         if isinstance(model, EulerBernoulliBeam):

@@ -90,6 +90,16 @@ def _kelvin_voigt(model, strain_energy_density, strains, q, qdot, n_el):
     return model.damping * jnp.sum(w * strain_energy_density(rates))
 
 
+def _sampled_centerline(model, spaces, fields, per_element):
+    _check_int("per_element", per_element, minimum=2)
+    xi = np.linspace(-1.0, 1.0, per_element)
+    x = _fe.points(model.n, model.length, xi)
+    (v1,), (v2,) = (sp.evaluate(f, model.length, xi, (0,)) for sp, f in zip(spaces, fields))
+    px, py = x + v1, v2
+    keep = lambda a: jnp.concatenate([a[:, :-1].reshape(-1), a[-1:, -1]])  # shared element ends once
+    return jnp.stack([keep(px), keep(py)], axis=-1)
+
+
 def _tip(model, u1_space, u2_space, u1, u2):
     return jnp.stack([model.length + u1_space.tip(u1), u2_space.tip(u2)])
 
@@ -228,12 +238,15 @@ class ExactBeam(AbstractModel):
         u1, u2, _ = self.split(q)
         return _tip(self, self.space, self.space, u1, u2)
 
-    def centerline(self, q):
-        """Body-frame positions ``(N + 1, 2)`` of the nodes, root first."""
+    def centerline(self, q, per_element: int | None = None):
+        """Body-frame centre-line positions, root first: the ``N + 1`` nodes, or
+        ``per_element`` equispaced points in each element (``n (per_element - 1) + 1`` in all)."""
         u1, u2, _ = self.split(q)
-        sp = self.space
-        x = sp.node_positions(self.length)
-        return jnp.stack([x + sp.nodal_values(u1), sp.nodal_values(u2)], axis=-1)
+        if per_element is None:
+            sp = self.space
+            x = sp.node_positions(self.length)
+            return jnp.stack([x + sp.nodal_values(u1), sp.nodal_values(u2)], axis=-1)
+        return _sampled_centerline(self, (self.space, self.space), (u1, u2), per_element)
 
 
 # --------------------------------------------------------------------------------------------
@@ -276,11 +289,13 @@ def _hermite_dofs(model, name):
     raise ValueError(f"'name' must be one of {model.field_names}, got {name!r}")
 
 
-def _hermite_centerline(model, q):
+def _hermite_centerline(model, q, per_element):
     s1, s2 = _hermite_spaces(model.n)
     u1, u2 = _hsplit(model, q)
-    x = s1.node_positions(model.length)
-    return jnp.stack([x + s1.nodal_values(u1), s2.nodal_values(u2)], axis=-1)
+    if per_element is None:
+        x = s1.node_positions(model.length)
+        return jnp.stack([x + s1.nodal_values(u1), s2.nodal_values(u2)], axis=-1)
+    return _sampled_centerline(model, (s1, s2), (u1, u2), per_element)
 
 
 class NoShearBeam(AbstractModel):
@@ -376,9 +391,10 @@ class NoShearBeam(AbstractModel):
         u1, u2 = self.split(q)
         return _tip(self, s1, s2, u1, u2)
 
-    def centerline(self, q):
-        """Body-frame positions ``(n + 1, 2)`` of the nodes, root first."""
-        return _hermite_centerline(self, q)
+    def centerline(self, q, per_element: int | None = None):
+        """Body-frame centre-line positions, root first: the ``n + 1`` nodes, or ``per_element``
+        equispaced points in each element (``n (per_element - 1) + 1`` in all)."""
+        return _hermite_centerline(self, q, per_element)
 
 
 class EulerBernoulliBeam(AbstractModel):
@@ -466,6 +482,7 @@ class EulerBernoulliBeam(AbstractModel):
         u1, u2 = self.split(q)
         return _tip(self, s1, s2, u1, u2)
 
-    def centerline(self, q):
-        """Body-frame positions ``(n + 1, 2)`` of the nodes, root first."""
-        return _hermite_centerline(self, q)
+    def centerline(self, q, per_element: int | None = None):
+        """Body-frame centre-line positions, root first: the ``n + 1`` nodes, or ``per_element``
+        equispaced points in each element (``n (per_element - 1) + 1`` in all)."""
+        return _hermite_centerline(self, q, per_element)

@@ -28,3 +28,4 @@ from . import foundation  # noqa: E402,F401
 from . import equilibria  # noqa: E402,F401
 from . import string  # noqa: E402,F401
 from . import spectra  # noqa: E402,F401
+from . import beams  # noqa: E402,F401
