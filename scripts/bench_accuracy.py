@@ -188,7 +188,16 @@ def locking_table():
     return t_ref, rows
 
 
-def write(rows, model_err, locking, out, quick):
+def kinds_table():
+    """rj.compare_linearizations on the no-shear beam: exact vs undeformed vs series (36)."""
+    model = NoShearBeam(n=4, EA=EA, hub=_hub())
+    t0 = time.perf_counter()
+    cmp = rj.compare_linearizations(model, np.linspace(0.0, 3.0, 7), orders=(0, 2, 4), n_modes=2)
+    print(cmp.table(), f"({time.perf_counter() - t0:.0f} s)", flush=True)
+    return cmp
+
+
+def write(rows, model_err, locking, kinds, out, quick):
     t_ref, lock_rows = locking
     lines = [
         "# Accuracy against cost: the planar beam hierarchy",
@@ -288,6 +297,20 @@ def write(rows, model_err, locking, out, quick):
         "Reducing its membrane quadrature to two points would unlock it but leaves a spurious "
         "zero-energy axial mode, so it is not offered.",
         "",
+        "## Linearisation kinds: exact, undeformed, series in omega",
+        "",
+        "`rj.compare_linearizations(NoShearBeam(n=4, EA=1e4, hub=Hub(radius=0.2)), ...)`: the "
+        "frequency of each mode by each kind of linearisation, and in brackets the relative "
+        "eigenvalue error against the exact linearisation (about the relative equilibrium). The "
+        "undeformed linearisation (about q = 0, the naive one) misses the stiffening: its error "
+        "grows like omega^2 and its first frequency falls as the Euler-Bernoulli beam's does; the "
+        "order-0 series freezes the operators at omega = 0; order 2 and 4 converge like omega^4 and "
+        "omega^6.",
+        "",
+        "```",
+        kinds.table().rstrip(),
+        "```",
+        "",
     ]
     out.write_text("\n".join(lines))
     print(f"wrote {out}")
@@ -300,7 +323,7 @@ def main():
     p.add_argument("--out", type=pathlib.Path, default=ROOT / "docs" / "accuracy.md")
     a = p.parse_args()
     rows = bench(a.quick, a.repeat)
-    write(rows, model_errors(), locking_table(), a.out, a.quick)
+    write(rows, model_errors(), locking_table(), kinds_table(), a.out, a.quick)
 
 
 if __name__ == "__main__":

@@ -477,9 +477,12 @@ def test_public_surface_frequencies():
     np.testing.assert_allclose(f, frequencies(*analyse(beam, 0.0)[2:]), rtol=1e-10)
     f = np.asarray(_public_frequencies(beam, jnp.asarray(2.0)))[:3]  # about q0, not an equilibrium
     np.testing.assert_allclose(f, beam_frequencies("eb", 2.0), rtol=1e-3)
-    # (ExactBeam goes the same way when rhoI > 0; with rhoI = 0 its mass matrix is singular, which
-    # the library's Cholesky-based spectrum does not handle yet: the tests above use QZ)
-    exact = ExactBeam(n=4)
+    # the exact beam with rhoI = 0 (default): massless alpha dofs, singular mass matrix, which the
+    # library's spectrum condenses; the same frequencies as the QZ eigensolve of the tests above
+    exact, _, _, M, G, K = run("exact-p1", 8, 0.0)  # q0 is the equilibrium at omega = 0
+    f = np.asarray(_public_frequencies(exact, jnp.asarray(0.0)))
+    assert f.shape == (exact.n_dof,) and np.all(np.isfinite(f[:4]))
+    np.testing.assert_allclose(f[:4], frequencies(M, G, K, k=4), rtol=1e-9)
     np.testing.assert_allclose(np.asarray(exact.tip(exact.undeformed())), [1.0, 0.0])
 
 
