@@ -42,7 +42,9 @@ from ._continuation import continuation  # noqa: E402
 from ._diagram import Branch, Diagram, SpecialPoint  # noqa: E402
 from ._locality import Locality, locality  # noqa: E402
 from ._model import AbstractModel  # noqa: E402
-from ._simulate import SimulationError, Solution, simulate  # noqa: E402
+from ._profiles import SpinUp  # noqa: E402
+from ._simulate import SimulationError, simulate  # noqa: E402
+from ._solution import Solution  # noqa: E402
 
 __version__ = "0.1.0"
 
@@ -88,6 +90,7 @@ __all__ = [
     "SpecialPoint",
     "spectrum",
     "Spectrum",
+    "SpinUp",
     "stability",
     "stability_code",
     "stiffness_matrix",

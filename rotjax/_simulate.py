@@ -23,17 +23,18 @@ Failures are data: the solve never raises inside JAX. With ``throw=True`` (defau
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
 
 import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
+import optimistix as optx
 
 from . import _mechanics as mech
 from ._errors import RotjaxError
 from ._model import AbstractModel, _concrete, check_omega, check_state
+from ._solution import Solution, assemble
 
 _ROTATIONS = ("prescribed", "free")
 
@@ -42,9 +43,17 @@ class SimulationError(RotjaxError):
     """A time integration did not succeed (raised by :func:`simulate` with ``throw=True``)."""
 
 
-def default_solver() -> diffrax.AbstractSolver:
-    """The default solver of :func:`simulate`: :class:`diffrax.Kvaerno5` (see :func:`simulate`)."""
-    return diffrax.Kvaerno5()
+def default_solver(rtol=None, atol=None) -> diffrax.AbstractSolver:
+    """The default solver of :func:`simulate`: :class:`diffrax.Kvaerno5` (see :func:`simulate`).
+
+    By default its (chord) Newton iteration takes the tolerances of the step-size controller; for a
+    fixed step (``diffrax.ConstantStepSize``) pass ``rtol``, ``atol``: a full Newton iteration with
+    these tolerances."""
+    if rtol is None and atol is None:
+        return diffrax.Kvaerno5()
+    # a fixed step cannot be rejected when the iteration fails, so use a full Newton iteration
+    # (Jacobian at every iterate), which converges where the chord iteration diverges
+    return diffrax.Kvaerno5(root_finder=optx.Newton(rtol=rtol, atol=atol, norm=optx.rms_norm), root_find_max_steps=20)
 
 
 def default_stepsize_controller(rtol, atol) -> diffrax.AbstractStepSizeController:
@@ -57,62 +66,6 @@ def _default_tolerances(dtype):
     if jnp.finfo(dtype).bits <= 32:
         return 1e-5, 1e-7
     return 1e-8, 1e-10
-
-
-class Solution(eqx.Module):
-    """The result of :func:`simulate`; arrays have the saved times as leading axis ``N``.
-
-    Attributes:
-        ts: ``(N,)`` saved times.
-        q, qdot: ``(N, n)`` shape coordinates and velocities.
-        omega: rotation rate, ``(N,)`` (planar) or ``(N, 3)`` (spatial, body frame). Prescribed:
-            the given function at ``ts``; free: part of the integrated state.
-        omega_dot: its rate of change, same shape (prescribed: autodiff of the function; free:
-            from the equations of motion at the saved states).
-        theta: ``(N,)`` rotation angle of a planar model (``theta(ts[0]) = theta0``), else None.
-        energy: ``(N,)`` the model's energy: the Jacobi integral for prescribed rotation, the
-            total energy for free rotation (:func:`rotjax.energy`).
-        momentum: ``dL/domega`` along the run, ``(N,)`` or ``(N, 3)`` (body frame).
-        result: the diffrax result (``diffrax.RESULTS``).
-        finite: whether all saved states are finite.
-        stats: the solver's statistics (``num_steps``, ``num_accepted_steps``,
-            ``num_rejected_steps``, ``max_steps``).
-        rotation: ``'prescribed'`` or ``'free'``.
-    """
-
-    ts: jax.Array
-    q: jax.Array
-    qdot: jax.Array
-    omega: jax.Array
-    omega_dot: jax.Array
-    theta: jax.Array | None
-    energy: jax.Array
-    momentum: jax.Array
-    result: Any
-    finite: jax.Array
-    stats: dict
-    rotation: str = eqx.field(static=True)
-
-    @property
-    def success(self):
-        """Boolean array: diffrax succeeded and every saved state is finite."""
-        return (self.result == diffrax.RESULTS.successful) & self.finite
-
-    @property
-    def message(self) -> str:
-        """Human-readable status (concrete, unbatched solutions only)."""
-        return _message(self.result, self.finite)
-
-
-def _message(result, finite) -> str:
-    fin = _concrete(finite)
-    if fin is None or np.ndim(fin) != 0:
-        return "status is traced or batched; inspect `result` and `finite`"
-    if not bool(result == diffrax.RESULTS.successful):
-        return diffrax.RESULTS[result]
-    if not bool(fin):
-        return "the state became non-finite (the step size may be too large for a fixed-step solver)"
-    return "success"
 
 
 # --------------------------------------------------------------------------------------------
@@ -220,7 +173,7 @@ class _Field(eqx.Module):
     rotation: str = eqx.field(static=True)
 
     def __call__(self, t, y, model):
-        return self._rhs(t, y, model).astype(y.dtype)
+        return _evaluate(self, t, y, model)
 
     def _rhs(self, t, y, model):
         if self.rotation == "prescribed":
@@ -234,6 +187,14 @@ class _Field(eqx.Module):
             return base(t, y)
         dy = base(t, y[:-1])
         return jnp.concatenate([dy, y[2 * self.n : 2 * self.n + 1]])
+
+
+@eqx.filter_jit
+def _evaluate(field, t, y, model):
+    # A jit boundary around the field: the solver calls the field from several places (stages,
+    # error estimate, initial step); behind one jit they share one lowering, which cuts the compile
+    # time of implicit solves of beams by about a quarter.
+    return field._rhs(t, y, model).astype(y.dtype)
 
 
 def simulate(
@@ -273,7 +234,8 @@ def simulate(
         stepsize_controller: a diffrax step-size controller; default :func:`default_stepsize_controller`
             built from ``rtol``/``atol`` (pass tolerances inside your own controller instead).
         rtol, atol: tolerances of the default controller (and of the implicit solver's Newton
-            iteration); defaults ``1e-8, 1e-10`` in float64, ``1e-5, 1e-7`` in float32.
+            iteration; with ``diffrax.ConstantStepSize`` and the default solver, of the Newton
+            iteration alone); defaults ``1e-8, 1e-10`` in float64, ``1e-5, 1e-7`` in float32.
         dt0: initial step (chosen automatically by adaptive controllers when None; required for
             ``diffrax.ConstantStepSize``).
         max_steps: maximum number of solver steps.
@@ -290,6 +252,15 @@ def simulate(
     chain). For small non-stiff models an explicit ``diffrax.Tsit5()`` is cheaper per step: pass
     it as ``solver``. Neither method is symplectic: energy and momentum drift at the level of the
     tolerances, which the tests measure.
+
+    **Accuracy limit of stiff beams.** The adaptive error control cannot be tightened without
+    bound: on the spin-up of ``ExactBeam(n=4)`` (EA = 2.8e7, GA = 1e7, rhoI = 6e-4) rtol = atol =
+    1e-7 takes 6.5e3 steps, while 3e-8 collapses the step size (1.6e5 of 4e5 steps rejected, with
+    the same collapse when the Newton tolerance is held at 1e-7): the error estimate of the
+    excited axial/shear oscillations (up to 1e5 rad/s) cannot be brought below the tolerance.
+    Stay at ``rtol, atol >= 1e-7`` for such beams. Tolerance proportionality is weak there: the
+    tip error against the 1e-7 solution is 1.9e-4, 2.5e-5, 6.7e-6 m at rtol = atol = 1e-3, 1e-4,
+    1e-5 (``tests/test_simulate.py``, temporal convergence).
 
     Returns:
         A :class:`Solution`. Everything is jit-, vmap- and grad-compatible (gradients with respect
@@ -333,28 +304,36 @@ def simulate(
         raise ValueError(f"'theta0' applies to planar models only; {type(model).__name__} is spatial")
     y0 = jnp.concatenate(parts)
 
-    if solver is None:
-        solver = default_solver()
-    elif not isinstance(solver, diffrax.AbstractSolver):
+    if solver is not None and not isinstance(solver, diffrax.AbstractSolver):
         raise ValueError(f"'solver' must be a diffrax solver, got {type(solver).__name__}")
-    if stepsize_controller is None:
+    if stepsize_controller is not None and not isinstance(stepsize_controller, diffrax.AbstractStepSizeController):
+        raise ValueError(
+            f"'stepsize_controller' must be a diffrax step-size controller, got {type(stepsize_controller).__name__}"
+        )
+    fixed_default = solver is None and isinstance(stepsize_controller, diffrax.ConstantStepSize)
+    if stepsize_controller is None or fixed_default:
         d_rtol, d_atol = _default_tolerances(dtype)
         rtol = d_rtol if rtol is None else rtol
         atol = d_atol if atol is None else atol
         _check_positive("rtol", rtol)
         _check_positive("atol", atol)
         # arrays, not Python floats: changing a tolerance then reuses the compiled solve
-        stepsize_controller = default_stepsize_controller(jnp.asarray(rtol, dtype), jnp.asarray(atol, dtype))
-    else:
-        if not isinstance(stepsize_controller, diffrax.AbstractStepSizeController):
-            raise ValueError(
-                f"'stepsize_controller' must be a diffrax step-size controller, got {type(stepsize_controller).__name__}"
-            )
-        if rtol is not None or atol is not None:
-            raise ValueError("'rtol'/'atol' configure the default controller; put them in your 'stepsize_controller'")
+        rtol, atol = jnp.asarray(rtol, dtype), jnp.asarray(atol, dtype)
+    elif rtol is not None or atol is not None:
+        raise ValueError(
+            "'rtol'/'atol' configure the default controller (or, with ConstantStepSize, the default "
+            "solver's Newton iteration); put them in your 'stepsize_controller' or solver instead"
+        )
+    if stepsize_controller is None:
+        stepsize_controller = default_stepsize_controller(rtol, atol)
+    if solver is None:
+        # with a fixed step there is no controller to take the Newton tolerances from
+        solver = default_solver(rtol, atol) if fixed_default else default_solver()
     if isinstance(stepsize_controller, diffrax.ConstantStepSize) and dt0 is None:
         raise ValueError("'dt0' is required with a constant step size")
     _check_positive("dt0", dt0, allow_none=True)
+    if dt0 is not None:
+        dt0 = jnp.asarray(dt0, dtype)  # traced: another step size reuses the compiled solve
     if not isinstance(max_steps, int) or isinstance(max_steps, bool) or max_steps < 1:
         raise ValueError(f"'max_steps' must be a positive integer, got {max_steps!r}")
     if adjoint is None:
@@ -365,7 +344,7 @@ def simulate(
     field = _Field(omega_fn, n=n, planar=planar, rotation=rotation)
     sol = _solve(field, model, solver, stepsize_controller, adjoint, ts, y0, dt0, max_steps)
     if throw:
-        sol = _raise_on_failure(sol, solver, max_steps)
+        sol = _raise_on_failure(sol, solver, max_steps, ts)
     return sol
 
 
@@ -386,10 +365,10 @@ def _solve(field, model, solver, stepsize_controller, adjoint, ts, y0, dt0, max_
         throw=False,
     )
     finite = jnp.all(jnp.isfinite(raw.ys))
-    return _assemble(model, field, raw.ts, raw.ys, raw.result, finite, raw.stats)
+    return assemble(model, field, raw.ts, raw.ys, raw.result, finite, raw.stats)
 
 
-def _raise_on_failure(sol: Solution, solver, max_steps) -> Solution:
+def _raise_on_failure(sol: Solution, solver, max_steps, ts_in) -> Solution:
     ok = sol.success
     ok_c = _concrete(ok)
     if ok_c is None:  # traced (jit) or batched (vmap): a runtime error carrying the same message
@@ -401,9 +380,9 @@ def _raise_on_failure(sol: Solution, solver, max_steps) -> Solution:
         )
         return eqx.tree_at(lambda s: s.q, sol, q)
     if not bool(np.all(ok_c)):
-        ts = np.asarray(sol.ts)
+        ts = np.asarray(ts_in)
         good = np.all(np.isfinite(np.asarray(sol.q)), axis=-1) & np.all(np.isfinite(np.asarray(sol.qdot)), axis=-1)
-        reached = ts[good]
+        reached = ts[good & np.isfinite(np.asarray(sol.ts))]
         t_reached = f"{reached[-1]:.6g}" if reached.size else "none"
         steps = int(np.asarray(sol.stats["num_steps"]))
         raise SimulationError(
@@ -413,42 +392,3 @@ def _raise_on_failure(sol: Solution, solver, max_steps) -> Solution:
             "partial solution and its status."
         )
     return sol
-
-
-def _assemble(model, field, ts, ys, result, finite, stats) -> Solution:
-    n = model.n_dof
-    rotation = field.rotation
-    if rotation == "prescribed":
-        omega_fn = field.omega_fn
-
-        def rot(t):
-            w, wdot = jax.jvp(omega_fn, (t,), (jnp.ones_like(t),))
-            return jnp.asarray(w, ys.dtype), jnp.asarray(wdot, ys.dtype)
-
-        w, wdot = jax.vmap(rot)(ts)
-        w = jnp.broadcast_to(w, (ts.shape[0],) + ((3,) if model.spatial else ()))
-        wdot = jnp.broadcast_to(wdot, w.shape)
-        q, qdot = ys[:, :n], ys[:, n : 2 * n]
-    else:
-        k = 3 if model.spatial else 1
-        q, qdot = ys[:, :n], ys[:, n : 2 * n]
-        w = ys[:, 2 * n : 2 * n + k]
-        w = w if model.spatial else w[:, 0]
-        wdot = jax.vmap(lambda a, b, c: mech.free_acceleration(model, a, b, c)[1])(q, qdot, w)
-    theta = ys[:, -1] if field.planar else None
-    energy = jax.vmap(lambda a, b, c: mech.energy(model, a, b, c, rotation=rotation))(q, qdot, w)
-    momentum = jax.vmap(lambda a, b, c: mech.momentum(model, a, b, c))(q, qdot, w)
-    return Solution(
-        ts=ts,
-        q=q,
-        qdot=qdot,
-        omega=w,
-        omega_dot=wdot,
-        theta=theta,
-        energy=energy,
-        momentum=momentum,
-        result=result,
-        finite=finite,
-        stats=dict(stats),
-        rotation=rotation,
-    )

@@ -248,7 +248,7 @@ def test_theorem_2_2_unconstrained_body_tends_to_principal_rotation(moments):
     precesses instead. Angular momentum norm conserved throughout."""
     b = FreeMassBody(jnp.array(moments), jnp.array([0.3, 0.8, 0.4]), jnp.array(1.0), jnp.array(2.0), jnp.array(1.0))
     ts = jnp.linspace(0.0, 400.0, 401)
-    sol = rj.simulate(b, ts, jnp.zeros(3), jnp.zeros(3), rotation="free", omega0=W0, rtol=1e-10, atol=1e-12)
+    sol = rj.simulate(b, ts, jnp.zeros(3), jnp.zeros(3), rotation="free", omega0=W0, solver=diffrax.Tsit5(), rtol=1e-10, atol=1e-12)
     w_inf = sol.omega[-1]
     assert parallel_residual(b.inertia_tensor(sol.q[-1]), w_inf) < 1e-7
     assert float(jnp.linalg.norm(sol.omega_dot[-1])) < 1e-7
@@ -278,13 +278,50 @@ def test_prescribed_spinup_matches_hand_equations_and_angle():
         return jnp.stack([y[1], w**2 * y[0] - wd * 0.7 - (3.0 * y[0] + 0.1 * y[1]) / alpha])
 
     ts = jnp.linspace(0.0, 12.0, 241)
-    sol = rj.simulate(disc, ts, jnp.array([0.05]), jnp.array([0.0]), omega=om, rtol=1e-11, atol=1e-12, theta0=0.25)
+    sol = rj.simulate(disc, ts, jnp.array([0.05]), jnp.array([0.0]), omega=om, rtol=1e-11, atol=1e-12, theta0=0.25,
+                      solver=diffrax.Tsit5())
     ref = reference_solve(f, ts, jnp.array([0.05, 0.0]))
     assert np.max(np.abs(np.concatenate([sol.q, sol.qdot], axis=1) - ref)) < 1e-8
     assert np.max(np.abs(np.asarray(sol.theta) - 0.25 - spinup_angle(ts, os_, ts_))) < 1e-9
     assert np.allclose(sol.omega, jax.vmap(om)(ts)) and sol.omega_dot.shape == (241,)
     wdot_exact = np.where(ts < ts_, os_ / ts_ * (1 - np.cos(2 * np.pi * np.asarray(ts) / ts_)), 0.0)
     assert np.max(np.abs(np.asarray(sol.omega_dot) - wdot_exact)) < 1e-12
+
+
+def test_spinup_profile_against_closed_forms():
+    """rj.SpinUp equals the profile written by hand above; its angle is the closed-form integral;
+    omega_dot (autodiff) is (Os/Ts)(1 - cos(2 pi t/Ts)), continuous (zero) at both ends of the ramp;
+    bad parameters are named."""
+    os_, ts_ = 6.0, 15.0
+    prof = rj.SpinUp(os_, ts_)
+    t = jnp.linspace(0.0, 25.0, 1001)
+    assert np.max(np.abs(jax.vmap(prof)(t) - jax.vmap(spinup(os_, ts_))(t))) < 1e-14
+    assert np.max(np.abs(jax.vmap(prof.angle)(t) - spinup_angle(t, os_, ts_))) < 1e-12
+    assert np.max(np.abs(jax.vmap(jax.grad(prof.angle))(t) - jax.vmap(prof)(t))) < 1e-12
+    wdot = jax.vmap(jax.grad(prof))(t)
+    assert np.max(np.abs(wdot - np.where(t < ts_, os_ / ts_ * (1 - np.cos(2 * np.pi * t / ts_)), 0.0))) < 1e-13
+    assert abs(float(jax.grad(prof)(ts_ - 1e-9))) < 1e-8 and abs(float(jax.grad(prof)(0.0))) < 1e-14
+    for bad, name in [(dict(omega_s=6.0, t_s=0.0), "t_s"), (dict(omega_s=np.nan, t_s=1.0), "omega_s")]:
+        with pytest.raises(ValueError, match=name):
+            rj.SpinUp(**bad)
+
+
+def test_spinup_rate_is_traced_and_differentiable():
+    """The profile's parameters are traced: d(y at the end of the ramp)/d(Os) of the driven disc by
+    forward and reverse mode matches central differences (h = 1e-5: measured 3e-10 relative, the
+    O(h^2) sequence 3.7e-6, 3.7e-8, 3e-10 for h = 1e-3, 1e-4, 1e-5)."""
+    disc = models.TransverseSpringDisc(I=1.0, m=2.0, m1=1.0, k=3.0, r=0.7, c=0.1)
+    ts = jnp.linspace(0.0, 5.0, 3)
+
+    def final_y(os_, adjoint=diffrax.RecursiveCheckpointAdjoint()):
+        sol = rj.simulate(disc, ts, jnp.array([0.05]), jnp.array([0.0]), omega=rj.SpinUp(os_, 5.0), rtol=1e-11,
+                          atol=1e-12, solver=diffrax.Tsit5(), adjoint=adjoint)
+        return sol.q[-1, 0]
+
+    g = float(jax.jacfwd(lambda o: final_y(o, diffrax.ForwardMode()))(1.5))
+    g_rev = float(jax.grad(final_y)(1.5))
+    fd = float((final_y(1.5 + 1e-5) - final_y(1.5 - 1e-5)) / 2e-5)
+    assert abs(fd) > 1e-2 and abs(g - fd) < 1e-8 * abs(fd) and abs(g_rev - g) < 1e-10 * abs(g)
 
 
 @pytest.mark.parametrize(
@@ -299,10 +336,11 @@ def test_prescribed_spinup_matches_hand_equations_and_angle():
     ids=["universal_joint_pendulum", "rigid_body_spring_mass"],
 )
 def test_prescribed_constant_omega_conserves_jacobi_integral(model, q0, qd0, omega):
-    """Undamped, constant omega: the Jacobi integral is conserved (default Kvaerno5, rtol 1e-8,
-    atol 1e-10: relative drift < 1e-6 over 50 time units)."""
+    """Undamped, constant omega: the Jacobi integral is conserved (Tsit5, rtol 1e-8, atol 1e-10:
+    relative drift < 1e-6 over 50 time units; the default solver is checked on Example 2.1 and the
+    beams)."""
     ts = jnp.linspace(0.0, 50.0, 501)
-    sol = rj.simulate(model, ts, jnp.array(q0), jnp.array(qd0), omega=jnp.array(omega))
+    sol = rj.simulate(model, ts, jnp.array(q0), jnp.array(qd0), omega=jnp.array(omega), solver=diffrax.Tsit5())
     e = np.asarray(sol.energy)
     assert np.max(np.abs(e - e[0])) / abs(e[0]) < 1e-6
     assert np.ptp(np.asarray(sol.q[:, 0])) > 0.1  # it moves
@@ -317,7 +355,7 @@ def test_free_planar_disc_conserves_momentum_and_settles():
     out = {}
     for c in (0.0, 0.5):
         disc = models.RadialSpringDisc(I=I, m=m, m1=m1, k=k, r=r, c=c)
-        out[c] = rj.simulate(disc, ts, jnp.array([1.0]), jnp.array([0.2]), rotation="free", omega0=1.2)
+        out[c] = rj.simulate(disc, ts, jnp.array([1.0]), jnp.array([0.2]), rotation="free", omega0=1.2, solver=diffrax.Tsit5())
     sol = out[0.0]
     e, p = np.asarray(sol.energy), np.asarray(sol.momentum)
     assert np.ptp(e) / e[0] < 1e-7 and np.ptp(p) / p[0] < 1e-7
@@ -490,3 +528,192 @@ def test_input_validation_spatial_and_model():
         rj.simulate(b, _ts, X0, XD0, omega=1.0)
     with pytest.raises(ValueError, match="'model'"):
         rj.simulate(object(), _ts, X0, XD0, omega=1.0)
+
+
+# --------------------------------------------------------------------------------------------
+# Beams: Theorem 2.2 on a damped free body-beam, the spin-up maneuver.
+
+
+def test_theorem_2_2_damped_free_body_beam():
+    """Floating hub with an offset centre of mass (c2 != 0, so the beam bends at equilibrium),
+    inextensible beam with Kelvin-Voigt damping, free planar rotation: omega -> constant, qdot -> 0,
+    the final state is the relative equilibrium at the (conserved) angular momentum, found
+    independently by Newton (rj.equilibrium). In the plane, the rotation axis e3 is a principal axis
+    of any planar mass distribution (I13 = I23 = 0), so (iii) of the theorem holds trivially and
+    (i)-(ii) are what is tested; the spatial case is the FreeMassBody test above."""
+    hub = models.Hub(mass=2.0, inertia=0.5, c=(-0.5, 0.3))
+    beam = models.InextensibleBeam(n=4, length=1.0, EI=1.0, rhoA=1.0, rhoI=1e-3, hub=hub, damping=0.05)
+    ts = jnp.linspace(0.0, 60.0, 121)
+    sol = rj.simulate(beam, ts, jnp.array([0.3, 0.2, 0.0, -0.2]), jnp.zeros(4), rotation="free", omega0=1.0,
+                      solver=diffrax.Tsit5(), rtol=1e-10, atol=1e-12)
+    p = np.asarray(sol.momentum)
+    assert np.ptp(p) / abs(p[0]) < 1e-9
+    e = np.asarray(sol.energy)
+    assert np.all(np.diff(e) <= 1e-12) and e[0] - e[-1] > 0.1
+    assert float(jnp.max(jnp.abs(sol.qdot[-1]))) < 1e-10 and abs(float(sol.omega_dot[-1])) < 1e-10
+    assert float(jnp.ptp(sol.omega[-30:])) < 1e-10
+    eq = rj.equilibrium(beam, momentum=sol.momentum[0], guess=sol.q[-1])
+    assert float(jnp.max(jnp.abs(sol.q[-1] - eq.q))) < 1e-9
+    assert abs(float(sol.omega[-1] - eq.omega)) < 1e-9
+    assert float(jnp.max(jnp.abs(eq.q))) > 1e-2  # bent: a non-trivial steady shape
+
+
+SPIN = dict(length=10.0, EI=1.4e4, rhoA=1.2)
+SPIN_EA, SPIN_GA, SPIN_RHOI = 2.8e7, 1.0e7, 6.0e-4
+OMEGA1_0 = 1.8751**2 * math.sqrt(SPIN["EI"] / SPIN["rhoA"]) / SPIN["length"] ** 2  # 3.80 rad/s
+T_CROSS = 8.512  # omega(t) of the spin-up passes OMEGA1_0 (root of (Os/Ts)(t - Ts/2pi sin(2pi t/Ts)) = OMEGA1_0)
+
+
+def spin_beam(kind, n, **kw):
+    if kind == "exact":
+        return models.ExactBeam(n=n, EA=SPIN_EA, GA=SPIN_GA, rhoI=SPIN_RHOI, **SPIN, **kw)
+    if kind == "noshear":
+        return models.NoShearBeam(n=n, EA=SPIN_EA, rhoI=SPIN_RHOI, **SPIN, **kw)
+    if kind == "chain":
+        return models.InextensibleBeam(n=n, rhoI=SPIN_RHOI, **SPIN, **kw)
+    if kind == "eb":
+        return models.EulerBernoulliBeam(n=n, EA=SPIN_EA, rhoI=SPIN_RHOI, **SPIN, **kw)
+    raise ValueError(kind)
+
+
+SPINUP = rj.SpinUp(6.0, 15.0)  # a module: its parameters are traced, the compiled solve is shared
+
+
+def spin_run(beam, ts, **kw):
+    q0 = beam.undeformed()
+    kw.setdefault("rtol", 1e-6)
+    kw.setdefault("atol", 1e-6)
+    sol = rj.simulate(beam, ts, q0, jnp.zeros_like(q0), omega=SPINUP, **kw)
+    return sol, np.asarray(jax.vmap(beam.tip)(sol.q))
+
+
+def test_spinup_small_exact_bounded_euler_bernoulli_diverges():
+    """The spin-up at modest resolution, default solver (Kvaerno5, rtol = atol = 1e-6 m):
+    the exact beam (u1, u2, alpha; 2 elements) and the inextensible chain (8 links) stay bounded
+    (peak tip deflection ~0.54 m, back near 0 after the spin-up) and agree; the Euler-Bernoulli
+    beam's tip deflection exceeds the beam's length shortly after omega(t) passes the first
+    bending frequency of the non-rotating beam (3.80 rad/s at t = 8.5 s). Undamped and at
+    constant omega after Ts = 15 s, the exact beam conserves its Jacobi integral."""
+    ts = jnp.linspace(0.0, 24.0, 49)
+    t = np.asarray(ts)
+    exact, tip_exact = spin_run(spin_beam("exact", 2), ts)
+    chain, tip_chain = spin_run(spin_beam("chain", 8), ts)
+    for sol, tip in ((exact, tip_exact), (chain, tip_chain)):
+        assert bool(sol.success)
+        assert 0.5 < np.max(np.abs(tip[:, 1])) < 0.6
+        assert np.max(np.abs(tip[t >= 18, 1])) < 0.02
+        assert np.max(np.abs(tip[:, 0] - 10.0)) < 0.05  # the tip stays near x = l (no collapse)
+    assert np.max(np.abs(tip_exact[:, 1] - tip_chain[:, 1])) < 0.03
+    e = np.asarray(exact.energy)[t >= 15.0]
+    assert np.ptp(e) / np.abs(e).max() < 1e-5
+    # Euler-Bernoulli (1 cubic element suffices for the first bending mode): softer from the start
+    # (no centrifugal stiffening), unbounded once omega(t) passes omega_1 of the non-rotating beam
+    ts_eb = jnp.linspace(0.0, 11.0, 23)
+    eb, tip_eb = spin_run(spin_beam("eb", 1), ts_eb, throw=False, max_steps=2000)
+    y_eb, t_eb = tip_eb[:, 1], np.asarray(ts_eb)
+    y_ex = np.interp(t_eb, t, tip_exact[:, 1])
+    early = t_eb <= 4.0
+    assert np.max(np.abs(y_eb[early] - y_ex[early])) < 0.1 * np.max(np.abs(y_ex[early]))
+    assert abs(y_eb[t_eb == 6.0][0]) > 1.2 * abs(y_ex[t_eb == 6.0][0])
+    assert np.max(np.abs(y_eb[t_eb <= T_CROSS])) < 5.0  # large (3.5 m at t = 8.5 s) but not yet unbounded
+    finite = np.isfinite(y_eb)
+    assert np.max(np.abs(y_eb[finite])) > 10.0  # beyond the beam length: unbounded
+    t_blow = t_eb[finite & (np.abs(y_eb) > 10.0)][0]
+    assert T_CROSS < t_blow < T_CROSS + 2.5
+
+
+_SPIN_CACHE = {}
+
+
+def spin_tip(kind, n, t1=20.0, **kw):
+    """Tip deflection of the spin-up every 0.5 s on [0, t1] (cached across the slow tests)."""
+    key = (kind, n, t1, tuple(sorted(kw.items())))
+    if key not in _SPIN_CACHE:
+        kw.setdefault("rtol", 1e-7)
+        kw.setdefault("atol", 1e-7)
+        sol, tip = spin_run(spin_beam(kind, n), jnp.linspace(0.0, t1, int(2 * t1) + 1), max_steps=200_000, **kw)
+        assert bool(sol.success), sol.message
+        _SPIN_CACHE[key] = tip[:, 1]
+    return _SPIN_CACHE[key]
+
+
+def fitted_order(errors, ratio=2.0):
+    """Least-squares slope of log(error) against log(h) for h halving at each step."""
+    h = ratio ** -np.arange(len(errors))
+    return float(np.polyfit(np.log(h), np.log(errors), 1)[0])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind, ns, order", [("exact", (2, 4, 8, 16), 2.0), ("chain", (8, 16, 32, 64), 2.0)])
+def test_spinup_spatial_convergence(kind, ns, order):
+    """Tip deflection under spatial refinement (tolerance 1e-7, far below the differences):
+    successive differences max_t |y_n - y_2n| shrink at the fitted order of the discretisation
+    (linear elements with reduced integration, and the chain of Remark 3.5: both second order)."""
+    tips = [spin_tip(kind, n) for n in ns]
+    diffs = [np.max(np.abs(a - b)) for a, b in zip(tips[:-1], tips[1:])]
+    assert np.all(np.diff(diffs) < 0)
+    p = fitted_order(diffs)
+    assert abs(p - order) < 0.4, (diffs, p)
+
+
+@pytest.mark.slow
+def test_spinup_exact_models_agree_at_resolution():
+    """Converged resolutions of three geometrically exact models (shear and extension, extension
+    only, neither) agree to 0.3 % of the peak tip deflection over the whole run, and stay bounded."""
+    exact, noshear, chain = spin_tip("exact", 16), spin_tip("noshear", 4), spin_tip("chain", 64)
+    peak = np.max(np.abs(chain))
+    assert 0.5 < peak < 0.6
+    for other in (exact, noshear):
+        assert np.max(np.abs(other - chain)) < 3e-3 * peak
+
+
+@pytest.mark.slow
+def test_spinup_temporal_convergence():
+    """Temporal refinement. (a) Fixed step, Kvaerno5 with a full Newton iteration (tolerance 1e-10),
+    chain of 16 links: successive differences of the tip deflection fall at the fitted order of the
+    method (5; measured differences 1.1e-3, 5.6e-5, 1.5e-6: orders 4.3, 5.3). (b) Adaptive default
+    solver on the exact beam (stiff): the tip error against the tolerance-1e-7 solution decreases
+    with the tolerance (fitted slope > 0.6; measured 0.73)."""
+    ts = jnp.linspace(0.0, 20.0, 41)
+    beam = spin_beam("chain", 16)
+    tips = []
+    for dt in (0.4, 0.2, 0.1, 0.05):
+        sol, tip = spin_run(beam, ts, stepsize_controller=diffrax.ConstantStepSize(), dt0=dt, rtol=1e-10, atol=1e-10,
+                            max_steps=10_000)
+        tips.append(tip[:, 1])
+    diffs = [np.max(np.abs(a - b)) for a, b in zip(tips[:-1], tips[1:])]
+    assert fitted_order(diffs[:2]) > 4.0, diffs
+    exact = spin_beam("exact", 4)
+    # 1e-7 is the tightest tolerance this stiff beam allows (below ~5e-8 the step size collapses;
+    # see rj.simulate), so it is the reference
+    ref = spin_run(exact, ts, rtol=1e-7, atol=1e-7, max_steps=100_000)[1][:, 1]
+    tols = (1e-3, 1e-4, 1e-5)
+    errs = [np.max(np.abs(spin_run(exact, ts, rtol=tol, atol=tol, max_steps=100_000)[1][:, 1] - ref))
+            for tol in tols]
+    # measured: 1.9e-4, 2.5e-5, 6.7e-6 (slope 0.73): tolerance proportionality is weak on this
+    # stiff beam, and the reference's own error is not negligible at 1e-5
+    assert np.all(np.diff(errs) < 0)
+    assert errs[0] < 1e-3 and errs[-1] < 2e-5
+    slope = np.polyfit(np.log(tols), np.log(errs), 1)[0]
+    assert slope > 0.6, errs
+
+
+@pytest.mark.slow
+def test_spinup_gradient_wrt_EI():
+    """d(tip deflection at t = 10 s)/dEI through the spin-up (forward mode, default Kvaerno5) vs
+    central finite differences (relative step 1e-4), inextensible chain of 8 links."""
+    ts = jnp.linspace(0.0, 10.0, 3)
+
+    def tip_y(ei, adjoint=None):
+        beam = models.InextensibleBeam(n=8, length=10.0, EI=ei, rhoA=1.2, rhoI=SPIN_RHOI)
+        q0 = beam.undeformed()
+        kw = {} if adjoint is None else dict(adjoint=adjoint)
+        sol = rj.simulate(beam, ts, q0, jnp.zeros_like(q0), omega=SPINUP, rtol=1e-11, atol=1e-11, **kw)
+        return beam.tip(sol.q[-1])[1]
+
+    ei = 1.4e4
+    grad = float(jax.jit(jax.jacfwd(lambda e: tip_y(e, diffrax.ForwardMode())))(ei))
+    h = 1e-4 * ei
+    fd = float((tip_y(ei + h) - tip_y(ei - h)) / (2 * h))
+    assert abs(fd) > 1e-6
+    assert abs(grad - fd) < 1e-5 * abs(fd)
