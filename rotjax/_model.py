@@ -24,10 +24,13 @@ class AbstractModel(eqx.Module):
     Subclasses set the class variable ``spatial`` (``False``: planar rotation about one axis, a
     scalar ``omega``; ``True``: rotation in space, ``omega`` the 3-vector of body angular
     velocity) and implement :meth:`lagrangian` and :meth:`undeformed`. They may override
-    :meth:`dissipation` (a Rayleigh function, default zero).
+    :meth:`dissipation` (a Rayleigh function, default zero). A model whose discretisation limits
+    the accuracy of adaptive time integration sets ``simulation_tolerances = (rtol, atol)``: the
+    float64 defaults of :func:`rotjax.simulate` for it (otherwise ``(1e-8, 1e-10)``).
     """
 
     spatial: ClassVar[bool] = False
+    simulation_tolerances: ClassVar[tuple[float, float] | None] = None
 
     @abc.abstractmethod
     def lagrangian(self, q, qdot, omega):

@@ -62,10 +62,11 @@ def default_stepsize_controller(rtol, atol) -> diffrax.AbstractStepSizeControlle
     return diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=0.3, icoeff=0.3)
 
 
-def _default_tolerances(dtype):
+def _default_tolerances(model, dtype):
+    own = model.simulation_tolerances
     if jnp.finfo(dtype).bits <= 32:
-        return 1e-5, 1e-7
-    return 1e-8, 1e-10
+        return (1e-5, 1e-7) if own is None else (max(own[0], 1e-5), max(own[1], 1e-7))
+    return (1e-8, 1e-10) if own is None else own
 
 
 # --------------------------------------------------------------------------------------------
@@ -235,7 +236,8 @@ def simulate(
             built from ``rtol``/``atol`` (pass tolerances inside your own controller instead).
         rtol, atol: tolerances of the default controller (and of the implicit solver's Newton
             iteration; with ``diffrax.ConstantStepSize`` and the default solver, of the Newton
-            iteration alone); defaults ``1e-8, 1e-10`` in float64, ``1e-5, 1e-7`` in float32.
+            iteration alone); defaults ``1e-8, 1e-10`` in float64, ``1e-5, 1e-7`` in float32, or
+            the model's ``simulation_tolerances`` (the beams with axial strain: ``1e-8, 1e-6``).
         dt0: initial step (chosen automatically by adaptive controllers when None; required for
             ``diffrax.ConstantStepSize``).
         max_steps: maximum number of solver steps.
@@ -253,14 +255,16 @@ def simulate(
     it as ``solver``. Neither method is symplectic: energy and momentum drift at the level of the
     tolerances, which the tests measure.
 
-    **Accuracy limit of stiff beams.** The adaptive error control cannot be tightened without
-    bound: on the spin-up of ``ExactBeam(n=4)`` (EA = 2.8e7, GA = 1e7, rhoI = 6e-4) rtol = atol =
-    1e-7 takes 6.5e3 steps, while 3e-8 collapses the step size (1.6e5 of 4e5 steps rejected, with
-    the same collapse when the Newton tolerance is held at 1e-7): the error estimate of the
-    excited axial/shear oscillations (up to 1e5 rad/s) cannot be brought below the tolerance.
-    Stay at ``rtol, atol >= 1e-7`` for such beams. Tolerance proportionality is weak there: the
-    tip error against the 1e-7 solution is 1.9e-4, 2.5e-5, 6.7e-6 m at rtol = atol = 1e-3, 1e-4,
-    1e-5 (``tests/test_simulate.py``, temporal convergence).
+    **Accuracy limit of stiff beams.** The absolute tolerance cannot be tightened without bound on
+    beams with axial strain (``ExactBeam``, ``NoShearBeam``, ``EulerBernoulliBeam``): on the
+    spin-up of ``ExactBeam(n=2)`` (EA = 2.8e7, GA = 1e7, rhoI = 6e-4) the error estimate of the
+    velocities has a floor near 5e-8 (axial and shear modes at 1e3-1e5 rad/s), so any
+    ``atol`` below it collapses the step size (max_steps is hit at t ~ 2 s with atol = 1e-8 or
+    1e-10, whatever rtol, also with a full Newton iteration or Kvaerno3/4), while ``atol = 1e-6``
+    succeeds with rtol down to 1e-10 (2.4e3 steps at rtol 1e-8). Those models therefore default to
+    ``rtol, atol = 1e-8, 1e-6`` (their ``simulation_tolerances``). Tolerance proportionality is
+    weak there: the tip error against the rtol = atol = 1e-7 solution is 1.9e-4, 2.5e-5, 6.7e-6 m
+    at rtol = atol = 1e-3, 1e-4, 1e-5 (``tests/test_simulate.py``, temporal convergence).
 
     Returns:
         A :class:`Solution`. Everything is jit-, vmap- and grad-compatible (gradients with respect
@@ -312,7 +316,7 @@ def simulate(
         )
     fixed_default = solver is None and isinstance(stepsize_controller, diffrax.ConstantStepSize)
     if stepsize_controller is None or fixed_default:
-        d_rtol, d_atol = _default_tolerances(dtype)
+        d_rtol, d_atol = _default_tolerances(model, dtype)
         rtol = d_rtol if rtol is None else rtol
         atol = d_atol if atol is None else atol
         _check_positive("rtol", rtol)
@@ -385,10 +389,17 @@ def _raise_on_failure(sol: Solution, solver, max_steps, ts_in) -> Solution:
         reached = ts[good & np.isfinite(np.asarray(sol.ts))]
         t_reached = f"{reached[-1]:.6g}" if reached.size else "none"
         steps = int(np.asarray(sol.stats["num_steps"]))
+        rejected = int(np.asarray(sol.stats.get("num_rejected_steps", 0)))
+        hint = ""
+        if steps and rejected > 0.25 * steps:
+            hint = (
+                f" {rejected} of the steps were rejected: the tolerances may be tighter than the "
+                "model's error estimate allows (stiff beams: atol >= 1e-7; see rotjax.simulate)."
+            )
         raise SimulationError(
             f"rotjax.simulate: the time integration failed: {sol.message} "
             f"(solver {type(solver).__name__}, {steps} steps, max_steps={max_steps}; last finite "
-            f"saved time {t_reached} of [{ts[0]:.6g}, {ts[-1]:.6g}]). Pass throw=False to get the "
-            "partial solution and its status."
+            f"saved time {t_reached} of [{ts[0]:.6g}, {ts[-1]:.6g}]).{hint} Pass throw=False to get "
+            "the partial solution and its status."
         )
     return sol

@@ -588,15 +588,18 @@ def spin_run(beam, ts, **kw):
 
 
 def test_spinup_small_exact_bounded_euler_bernoulli_diverges():
-    """The spin-up at modest resolution, default solver (Kvaerno5, rtol = atol = 1e-6 m):
-    the exact beam (u1, u2, alpha; 2 elements) and the inextensible chain (8 links) stay bounded
+    """The spin-up at modest resolution, default solver (Kvaerno5; for the exact beam the call with
+    all defaults, rtol 1e-8 and atol 1e-6, else rtol = atol = 1e-6): the exact beam (u1, u2, alpha; 2 elements) and the inextensible chain (8 links) stay bounded
     (peak tip deflection ~0.54 m, back near 0 after the spin-up) and agree; the Euler-Bernoulli
     beam's tip deflection exceeds the beam's length shortly after omega(t) passes the first
     bending frequency of the non-rotating beam (3.80 rad/s at t = 8.5 s). Undamped and at
     constant omega after Ts = 15 s, the exact beam conserves its Jacobi integral."""
     ts = jnp.linspace(0.0, 24.0, 49)
     t = np.asarray(ts)
-    exact, tip_exact = spin_run(spin_beam("exact", 2), ts)
+    beam = spin_beam("exact", 2)
+    q0 = beam.undeformed()
+    exact = rj.simulate(beam, ts, q0, jnp.zeros_like(q0), omega=SPINUP)  # the defaults: rtol 1e-8, atol 1e-6
+    tip_exact = np.asarray(jax.vmap(beam.tip)(exact.q))
     chain, tip_chain = spin_run(spin_beam("chain", 8), ts)
     for sol, tip in ((exact, tip_exact), (chain, tip_chain)):
         assert bool(sol.success)
@@ -604,6 +607,12 @@ def test_spinup_small_exact_bounded_euler_bernoulli_diverges():
         assert np.max(np.abs(tip[t >= 18, 1])) < 0.02
         assert np.max(np.abs(tip[:, 0] - 10.0)) < 0.05  # the tip stays near x = l (no collapse)
     assert np.max(np.abs(tip_exact[:, 1] - tip_chain[:, 1])) < 0.03
+    # the defaults agree with rtol = atol = 1e-6 (the floor of the velocity error estimate sits
+    # near 5e-8: an atol of 1e-8 cannot be met, and the failure says so)
+    _, tip_loose = spin_run(beam, ts)
+    assert np.max(np.abs(tip_loose[:, 1] - tip_exact[:, 1])) < 1e-4
+    with pytest.raises(rj.SimulationError, match="rejected: the tolerances may be tighter"):
+        spin_run(beam, ts[:9], rtol=1e-8, atol=1e-10, max_steps=2000)
     e = np.asarray(exact.energy)[t >= 15.0]
     assert np.ptp(e) / np.abs(e).max() < 1e-5
     # Euler-Bernoulli (1 cubic element suffices for the first bending mode): softer from the start

@@ -107,6 +107,12 @@ def _tip(model, u1_space, u2_space, u1, u2):
 # --------------------------------------------------------------------------------------------
 
 
+# Default (rtol, atol) of rj.simulate for beams with axial strain: the velocity error estimate
+# has a floor near 5e-8 (stiff axial/shear modes), so a smaller atol collapses the step size
+# (measured in rotjax/_simulate.py's docstring and tests/test_simulate.py).
+_SIMULATION_TOLERANCES = (1e-8, 1e-6)
+
+
 class ExactBeam(AbstractModel):
     r"""The geometrically exact planar beam (Section 3, equations (11)--(14)): extension, shear and
     bending, fields :math:`(u_1, u_2, \alpha)`.
@@ -150,6 +156,7 @@ class ExactBeam(AbstractModel):
     ``damping`` is a Kelvin--Voigt retardation time (see :mod:`rotjax.models.beam`).
     """
 
+    simulation_tolerances = _SIMULATION_TOLERANCES
     n: int = eqx.field(static=True, default=32)
     length: jax.Array = eqx.field(converter=as_param, default=1.0)
     EI: jax.Array = eqx.field(converter=as_param, default=1.0)
@@ -326,6 +333,7 @@ class NoShearBeam(AbstractModel):
     :math:`\mu_1 \to \infty` the inextensible beam (18)--(20).
     """
 
+    simulation_tolerances = _SIMULATION_TOLERANCES
     n: int = eqx.field(static=True, default=32)
     length: jax.Array = eqx.field(converter=as_param, default=1.0)
     EI: jax.Array = eqx.field(converter=as_param, default=1.0)
@@ -421,6 +429,7 @@ class EulerBernoulliBeam(AbstractModel):
     missing centrifugal stiffening of Section 5.
     """
 
+    simulation_tolerances = _SIMULATION_TOLERANCES
     n: int = eqx.field(static=True, default=32)
     length: jax.Array = eqx.field(converter=as_param, default=1.0)
     EI: jax.Array = eqx.field(converter=as_param, default=1.0)
