@@ -561,7 +561,21 @@ def test_theorem_2_2_damped_free_body_beam():
 SPIN = dict(length=10.0, EI=1.4e4, rhoA=1.2)
 SPIN_EA, SPIN_GA, SPIN_RHOI = 2.8e7, 1.0e7, 6.0e-4
 OMEGA1_0 = 1.8751**2 * math.sqrt(SPIN["EI"] / SPIN["rhoA"]) / SPIN["length"] ** 2  # 3.80 rad/s
-T_CROSS = 8.512  # omega(t) of the spin-up passes OMEGA1_0 (root of (Os/Ts)(t - Ts/2pi sin(2pi t/Ts)) = OMEGA1_0)
+
+
+def _crossing_time(target, os_=6.0, ts_=15.0):
+    """Root of (Os/Ts)(t - (Ts/2pi) sin(2pi t/Ts)) = target on [0, Ts] by bisection (increasing)."""
+    lo, hi = 0.0, ts_
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        if os_ / ts_ * (mid - ts_ / (2 * math.pi) * math.sin(2 * math.pi * mid / ts_)) < target:
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
+T_CROSS = _crossing_time(OMEGA1_0)  # 8.51 s: omega(t) of the spin-up passes OMEGA1_0
 
 
 def spin_beam(kind, n, **kw):
