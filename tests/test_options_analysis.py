@@ -82,6 +82,33 @@ def test_spectrum_krein_tol():
     np.testing.assert_allclose(np.asarray(off.eigenvalues), 1j * nu, rtol=1e-12, atol=1e-14)
 
 
+def test_spectrum_zero_tol():
+    """A singular K coupled gyroscopically, written in a rotated basis (Q orthogonal), so that the
+    eigensolver sees no exact zero: M = I, G = Q (1.3 J (+) 0) Q^T, K = Q diag(0, 2, 5) Q^T. Then
+    det(lambda^2 M + lambda G + K) = lambda^2 (lambda^2 + 2 + 1.69) (lambda^2 + 5): a double zero
+    eigenvalue (a Jordan block of the state matrix, so round-off moves it by ~sqrt(eps)) and the
+    frequencies sqrt(3.69), sqrt(5). With the default ``zero_tol`` the structural zero is exactly 0;
+    with ``zero_tol = 0`` the eigensolver's nonzero round-off stays; with ``zero_tol = 0.9``, i.e.
+    0.9 * sqrt(5) = 2.01 relative to the spectral scale, the frequency 1.92 is zeroed as well and
+    sqrt(5) is kept."""
+    Q, _ = np.linalg.qr(np.random.default_rng(0).normal(size=(3, 3)))
+    J = np.zeros((3, 3))
+    J[0, 1], J[1, 0] = 1.3, -1.3
+    K = Q @ np.diag([0.0, 2.0, 5.0]) @ Q.T
+    lin = rj.Linearization(jnp.eye(3), jnp.zeros((3, 3)), jnp.asarray(Q @ J @ Q.T), jnp.asarray((K + K.T) / 2),
+                           jnp.zeros(3), jnp.asarray(0.0))
+    nu = np.array([0.0, np.sqrt(3.69), np.sqrt(5.0)])
+    default = np.asarray(rj.spectrum(lin).eigenvalues)
+    assert default[0] == 0
+    np.testing.assert_allclose(default[1:], 1j * nu[1:], rtol=1e-12)
+    raw = np.asarray(rj.spectrum(lin, zero_tol=0.0).eigenvalues)
+    assert 0 < abs(raw[0]) < 1e-6  # round-off of a double root: ~sqrt(eps) * scale, above eps * scale
+    np.testing.assert_allclose(raw[1:], 1j * nu[1:], rtol=1e-12)
+    wide = np.asarray(rj.spectrum(lin, zero_tol=0.9).eigenvalues)
+    assert wide[0] == 0 and wide[1] == 0
+    np.testing.assert_allclose(wide[2], 1j * nu[2], rtol=1e-12)
+
+
 def test_pseudo_arclength_min_step_ends_a_branch():
     """``min_step``: a step that would have to be shorter ends the branch. On the bead's bent
     branch (``cos theta = g / (omega^2 R)``) fixed steps (min_step = step = max_step) with a tight

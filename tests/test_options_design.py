@@ -72,3 +72,23 @@ def test_penalty_limit_ends_an_infeasible_run():
                           method=rj.AugmentedLagrangian(rho_max=rho_max))
         assert res.result == rj.RESULTS.design_infeasible
         assert float(np.max(_rho(res))) <= rho_max and float(res.violation) >= 1.0 - 1e-6
+
+
+def test_inner_tolerance_sets_the_first_outer_update():
+    """Plain gradient steps of 0.1 on min (x - 2)^2 s.t. x = 1 from x0 = 0 with rho = 2: until the
+    first outer update the multiplier is 0, so the iterates are those of the quadratic penalty
+    problem, x_k = 1.5 - 1.5 * 0.6^k (gradient 4x - 6), and the first update comes at the first
+    k with |4 x_k - 6| = 6 * 0.6^k <= inner_tol; the next iterate then moves by the new multiplier.
+    So the recorded values follow (x_k - 2)^2 up to that k and leave it right after."""
+    k = np.arange(60)
+    penalty_only = (1.5 - 1.5 * 0.6**k - 2.0) ** 2
+    for inner_tol, first_update in ((0.5, 5), (1e-2, 13), (None, 18)):  # default: max(tol, sqrt(tol)) = 1e-3
+        expected = int(np.ceil(np.log(inner_tol / 6.0) / np.log(0.6))) if inner_tol is not None else 18
+        assert expected == first_update  # (the closed form above, written out)
+        res = rj.optimize(QUAD, jnp.array([0.0]), equality=ONE, optimizer=optax.sgd(0.1), progress=False,
+                          tol=1e-6, max_steps=60, throw=False,
+                          method=rj.AugmentedLagrangian(rho=2.0, inner_tol=inner_tol))
+        value = np.asarray(res.history["value"])
+        departs = np.abs(value - penalty_only) > 1e-9 * np.maximum(1.0, penalty_only)
+        assert not np.any(departs[: first_update + 1])
+        assert departs[first_update + 1]
