@@ -11,6 +11,7 @@ import argparse
 import importlib
 import importlib.util
 import json
+import os
 import pathlib
 import sys
 import threading
@@ -61,6 +62,80 @@ def _output_folder(out: str) -> pathlib.Path | str:
     return path.resolve()
 
 
+ONE_THREAD_XLA = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+
+
+def default_jobs() -> int:
+    """Worker processes for ``rotjax scenes``: the cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _one_scene(name: str, out) -> dict:
+    """Run one scene; its summary, or the error it raised, with its wall time."""
+    from .scenes import SCENES
+
+    t0 = time.perf_counter()
+    try:
+        result = SCENES[name](out)
+    except Exception as exc:  # report and go on with the other scenes
+        result = {"error": f"{type(exc).__name__}: {exc}"}
+    result["seconds"] = round(time.perf_counter() - t0, 2)
+    return result
+
+
+def _worker_init():
+    import matplotlib
+
+    matplotlib.use("Agg")
+
+
+def _scenes_in_order(names, jobs, out):
+    """One scene after another in this process (its compiled programs shared between scenes)."""
+    for i, name in enumerate(names, 1):
+        print(f"[rotjax] scene {i}/{len(names)} {name} ...", flush=True)
+        with _Heartbeat(f"scene {name} still running"):
+            result = _one_scene(name, out)
+        yield name, result
+
+
+def _scenes_in_parallel(names, jobs, out):
+    """The scenes shared out over ``jobs`` worker processes, each with XLA's thread pool of one
+    thread (two processes' pools would compete for the same cores), longest first when an earlier
+    summary in ``out`` says how long each took."""
+    import concurrent.futures as cf
+    import multiprocessing
+
+    try:
+        before = json.loads((out / "summary.json").read_text())
+        cost = {n: float(before[n]["seconds"]) for n in names if isinstance(before.get(n), dict) and "seconds" in before[n]}
+    except (OSError, ValueError, TypeError, KeyError):
+        cost = {}
+    order = sorted(names, key=lambda n: -cost.get(n, 0.0))
+    previous = os.environ.get("XLA_FLAGS")
+    os.environ["XLA_FLAGS"] = f"{previous or ''} {ONE_THREAD_XLA}".strip()  # the workers inherit it
+    try:
+        pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
+                                      initializer=_worker_init)
+        with pool, _Heartbeat(f"{len(names)} scenes on {jobs} processes"):
+            futures = {pool.submit(_one_scene, name, out): name for name in order}
+            print(f"[rotjax] {len(names)} scenes on {jobs} worker processes ...", flush=True)
+            for future in cf.as_completed(futures):
+                name = futures[future]
+                try:
+                    result = future.result()
+                except Exception as exc:  # the worker process died (BrokenProcessPool, ...)
+                    result = {"error": f"{type(exc).__name__}: {exc}", "seconds": None}
+                yield name, result
+    finally:
+        if previous is None:
+            os.environ.pop("XLA_FLAGS", None)
+        else:
+            os.environ["XLA_FLAGS"] = previous
+
+
 def _run_scenes(args) -> int:
     import matplotlib
 
@@ -72,26 +147,28 @@ def _run_scenes(args) -> int:
     if unknown:
         print(f"rotjax scenes: unknown scene(s): {', '.join(unknown)}; available: {', '.join(SCENES)}", file=sys.stderr)
         return 2
+    jobs = default_jobs() if args.jobs is None else args.jobs
+    if jobs < 1:
+        print(f"rotjax scenes: --jobs must be a positive integer, got {jobs}", file=sys.stderr)
+        return 2
     out = _output_folder(args.out)
     if isinstance(out, str):
         print(f"rotjax scenes: {out}", file=sys.stderr)
         return 2
-    summary = {}
-    failed = []
+    jobs = min(jobs, len(names))
+    results, failed = {}, []
     t_all = time.perf_counter()
-    for i, name in enumerate(names, 1):
-        t0 = time.perf_counter()
-        print(f"[rotjax] scene {i}/{len(names)} {name} ...", flush=True)
-        try:
-            with _Heartbeat(f"scene {name} still running"):
-                result = SCENES[name](out)
-        except Exception as exc:  # report and go on with the other scenes
+    run = _scenes_in_order if jobs == 1 else _scenes_in_parallel
+    for done, (name, result) in enumerate(run(names, jobs, out), 1):
+        if "error" in result:
             failed.append(name)
-            result = {"error": f"{type(exc).__name__}: {exc}"}
-            print(f"[rotjax]   FAILED: {result['error']}", flush=True)
-        result["seconds"] = round(time.perf_counter() - t0, 2)
-        print(f"[rotjax]   done in {result['seconds']:.1f} s (total {time.perf_counter() - t_all:.0f} s)", flush=True)
-        summary[name] = result
+            print(f"[rotjax]   {name} FAILED: {result['error']}", flush=True)
+        seconds = result.get("seconds")
+        took = f"{seconds:.1f} s" if seconds is not None else "?"
+        print(f"[rotjax]   {name} done in {took} ({done}/{len(names)}, total {time.perf_counter() - t_all:.0f} s)",
+              flush=True)
+        results[name] = result
+    summary = {name: results[name] for name in names}  # the scenes' own order, however they ran
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float))
     lines = ["# rotjax scenes\n"]
     for name, result in summary.items():
@@ -100,7 +177,8 @@ def _run_scenes(args) -> int:
             lines.append(f"- {key}: {value}")
         lines.append("")
     (out / "summary.md").write_text("\n".join(lines))
-    print(f"[rotjax] wrote {len(names)} scene(s) to {out} (summary.md, summary.json, *.png)")
+    print(f"[rotjax] wrote {len(names)} scene(s) to {out} (summary.md, summary.json, *.png) in "
+          f"{time.perf_counter() - t_all:.0f} s on {jobs} process(es)")
     return 1 if failed else 0
 
 
@@ -210,6 +288,8 @@ def main(argv=None) -> int:
     p.add_argument("--out", default="rotjax-output", help="output folder (default: ./rotjax-output)")
     p.add_argument("--only", nargs="+", metavar="SCENE", help="run only these scenes (at least one name)")
     p.add_argument("--list", action="store_true", help="list the scenes and exit")
+    p.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help="worker processes (default: the cores available; 1 runs every scene in this process)")
     s = sub.add_parser("sweep", help="run a parameter sweep into a zarr store (resumable: run the same line again)")
     s.add_argument("target", metavar="MODULE:FUNCTION",
                    help="the function of one point (keyword arguments named like the axes), returning a dict of arrays")

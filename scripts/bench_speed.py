@@ -28,12 +28,14 @@ Rows (``--only`` takes these names):
     Jacobian against the baseline (forward mode through the autodiff mass matrix) in the same solve
     (``bench_spinup``'s ``section_step``).
 ``scenes``
-    The main job ``rotjax scenes`` in a fresh process: cache off, then an empty private cache
+    The main job ``rotjax scenes`` (its scenes shared out over one worker process per core, the
+    ``--jobs`` default) in a fresh process: cache off, then an empty private cache
     (which it fills) and a second run on that warm cache; baseline: the same command on the suite
     baseline tree (``--suite-baseline``), cache off. Per-scene seconds are printed.
 ``tests``
-    The default test suite (``python -m pytest``) the same way: cache off, empty cache, warm cache;
-    baseline: the suite baseline tree's own tests and library, cache off.
+    The default test suite (README's ``python -m pytest -n auto``: one worker process per core) the
+    same way: cache off, empty cache, warm cache; baseline: the suite baseline tree's own tests and
+    library with its own command (``python -m pytest``, one process), cache off.
 
 Fresh processes are run interleaved (one of each configuration per round, ``--runs`` rounds; the
 scenes and the tests once each) and minima are reported; ``uptime`` is recorded before and after
@@ -425,6 +427,8 @@ def scene_profile(names=(), pythonpath=ROOT, cache="off"):
 
 
 SCENE_RE = re.compile(r"scene \d+/\d+ (\S+) \.\.\.\s*\n\[rotjax\]\s+(?:FAILED: .*\n\[rotjax\]\s+)?done in ([\d.]+) s")
+# since --jobs: one line per finished scene, "[rotjax]   NAME done in S s (k/N, total T s)"
+SCENE_DONE_RE = re.compile(r"\[rotjax\]\s+(\S+) done in ([\d.]+) s \(")
 CLI = "import sys; from rotjax._cli import main; sys.exit(main(sys.argv[1:]))"
 
 
@@ -461,7 +465,9 @@ def _suite(args, table, label, cmd_for, target_s, parse=None, subset=False):
 
 def row_scenes(args, table):
     def parse(so):
-        return {m.group(1): float(m.group(2)) for m in SCENE_RE.finditer(so)}
+        found = {m.group(1): float(m.group(2)) for m in SCENE_RE.finditer(so)}
+        found.update({m.group(1): float(m.group(2)) for m in SCENE_DONE_RE.finditer(so)})
+        return found
 
     only = ["--only", *args.scenes] if args.scenes else []
     label = "main job `rotjax scenes`" + (f" --only {' '.join(args.scenes)}" if args.scenes else "")
@@ -487,9 +493,13 @@ def row_scenes(args, table):
 
 
 def row_tests(args, table):
-    label = "default test suite `python -m pytest" + (f" {' '.join(args.tests)}`" if args.tests else "`")
-    _suite(args, table, label, lambda path, outdir: [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
-                                                     *args.tests], 300, subset=bool(args.tests))
+    label = "default test suite `python -m pytest -n auto" + (f" {' '.join(args.tests)}`" if args.tests else "`")
+
+    def cmd(path, outdir):  # README's command of each tree: this one runs one pytest process per core
+        parallel = ["-n", "auto"] if path == ROOT else []
+        return [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *parallel, *args.tests]
+
+    _suite(args, table, label, cmd, 300, subset=bool(args.tests))
 
 
 # ------------------------------------------------------------------------------------------------ main

@@ -72,6 +72,12 @@ def test_only_needs_a_name(tmp_path, capsys, fake_scenes):
     assert "unknown scene(s): nope; available: quick" in capsys.readouterr().err
 
 
+def test_jobs_must_be_positive(tmp_path, capsys, fake_scenes):
+    assert _cli.main(["scenes", "--jobs", "0", "--out", str(tmp_path)]) == 2
+    assert "--jobs must be a positive integer, got 0" in capsys.readouterr().err and not fake_scenes
+    assert _cli.default_jobs() >= 1
+
+
 def test_a_running_scene_shows_progress(tmp_path, capsys, fake_scenes, monkeypatch):
     monkeypatch.setattr(_cli, "HEARTBEAT_SECONDS", 0.05)
     assert _cli.main(["scenes", "--out", str(tmp_path)]) == 0

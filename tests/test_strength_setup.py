@@ -35,21 +35,24 @@ def test_import_alone_gives_float64():
     assert r.stdout.split() == ["True", "float64", "float64"], r.stdout
 
 
-def test_main_job_runs_one_scene(tmp_path):
-    """``rotjax scenes --only string_stiffness_fig6``: a PNG is written and summary.json holds that
-    scene's numbers (the order-2 series is closer to the exact c(x) than order 0, and the FE string
-    is close to the exact c at omega_c / 2 — both facts of Section 5.2, not of this run)."""
+def test_main_job_runs_two_scenes_on_two_processes(tmp_path):
+    """``rotjax scenes --jobs 2 --only string_stiffness_fig7 string_stiffness_fig6``: each scene in
+    its own worker process; both PNGs are written and summary.json holds both scenes' numbers in
+    the order asked for (the order-2 series is closer to the exact c(x) than order 0, and the FE
+    string is close to the exact c at omega_c / 2 — both facts of Section 5.2, not of this run)."""
     out = tmp_path / "out"
     code = "import sys; from rotjax._cli import main; sys.exit(main(sys.argv[1:]))"
-    r = subprocess.run([sys.executable, "-c", code, "scenes", "--only", "string_stiffness_fig6",
-                        "--out", str(out)], capture_output=True, text=True, timeout=900)
+    r = subprocess.run([sys.executable, "-c", code, "scenes", "--jobs", "2", "--only", "string_stiffness_fig7",
+                        "string_stiffness_fig6", "--out", str(out)], capture_output=True, text=True, timeout=900)
     assert r.returncode == 0, (r.stdout[-2000:], r.stderr[-2000:])
+    assert "on 2 process(es)" in r.stdout
     summary = json.loads((out / "summary.json").read_text())
-    assert list(summary) == ["string_stiffness_fig6"]
+    assert list(summary) == ["string_stiffness_fig7", "string_stiffness_fig6"]
+    for s in summary.values():
+        assert "error" not in s, s
+        png = out / s["figure"]
+        assert png.read_bytes()[:8] == PNG_MAGIC and png.stat().st_size > 5000
     s = summary["string_stiffness_fig6"]
-    assert "error" not in s, s
-    png = out / s["figure"]
-    assert png.read_bytes()[:8] == PNG_MAGIC and png.stat().st_size > 5000
     # numbers of the scene, against closed forms written here
     k, sigma, rho, l = 1.0, 1.5, 1.0, 1.0
     assert np.isclose(s["omega_c"], np.pi / 2 * np.sqrt(k / rho) / l, rtol=1e-12)  # cos(a l) = 0
