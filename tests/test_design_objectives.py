@@ -91,6 +91,7 @@ def _peak(p):
 _peak_jit = jax.jit(_peak)
 
 
+@pytest.mark.slow  # 25-45 s of compiling (CI runs the slow checks)
 def test_peak_deflection_of_the_spin_up_and_its_gradient():
     p = jnp.array([1.4e4, 1.2])
     val = float(_peak_jit(p))

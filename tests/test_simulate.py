@@ -603,6 +603,7 @@ def spin_run(beam, ts, **kw):
     return sol, np.asarray(jax.vmap(beam.tip)(sol.q))
 
 
+@pytest.mark.slow  # 25-45 s of compiling (CI runs the slow checks)
 def test_spinup_small_exact_bounded_euler_bernoulli_diverges():
     """The spin-up at modest resolution, default solver (Kvaerno5; for the exact beam the call with
     all defaults, rtol 1e-8 and atol 1e-6, else rtol = atol = 1e-6): the exact beam (u1, u2, alpha; 2 elements) and the inextensible chain (8 links) stay bounded

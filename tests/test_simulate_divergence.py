@@ -81,6 +81,7 @@ def _eb_run(**kw):
                        throw=False, **kw)
 
 
+@pytest.mark.slow  # 25-45 s of compiling (CI runs the slow checks)
 def test_guard_changes_no_step_before_it_stops():
     """The solution kept by the guard is the solution: the same solve without the guard, limited
     to the number of steps the guarded run took, reaches the same time with the same states."""
