@@ -1,12 +1,28 @@
 import os
 
-# Under pytest-xdist (README's `python -m pytest -n auto`) each worker is one process per core: XLA's
-# intra-op thread pool of one thread per worker, so that the workers' pools do not compete for the
-# same cores (the measurements are in docs/performance.md). ROTJAX_TEST_KEEP_XLA_FLAGS=1 keeps the
-# caller's XLA_FLAGS as they are.
-if "PYTEST_XDIST_WORKER" in os.environ and not os.environ.get("ROTJAX_TEST_KEEP_XLA_FLAGS"):
-    os.environ["XLA_FLAGS"] = (
-        os.environ.get("XLA_FLAGS", "") + " --xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
-    ).strip()
+import pytest
+
+# XLA settings of the test processes (ROTJAX_TEST_KEEP_XLA_FLAGS=1 leaves XLA_FLAGS as the caller set them):
+# - under pytest-xdist (README's `python -m pytest -n auto`, one worker per core), XLA's intra-op pool
+#   of one thread per worker, so that the workers' pools do not compete for the same cores;
+# - in the default selection (`-m 'not slow'`), LLVM's optimisation level 0 for the compiled kernels:
+#   the same XLA programs, compiled about a quarter faster (tests/test_beams.py with nothing cached:
+#   108 s -> 83 s) and run slower, which a suite of many small first calls does not notice. The slow
+#   checks (CI) and every user keep XLA's default level. docs/performance.md has the measurements.
+ONE_THREAD = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+QUICK_COMPILE = "--xla_backend_optimization_level=0"
+
+
+def pytest_configure(config):
+    if os.environ.get("ROTJAX_TEST_KEEP_XLA_FLAGS"):
+        return
+    flags = [os.environ.get("XLA_FLAGS", "")]
+    if "PYTEST_XDIST_WORKER" in os.environ:
+        flags.append(ONE_THREAD)
+    if (config.getoption("markexpr") or "").strip() == "not slow":
+        flags.append(QUICK_COMPILE)
+    words = " ".join(flags).split()
+    os.environ["XLA_FLAGS"] = " ".join(dict.fromkeys(words))  # read when XLA starts (its first computation)
+
 
 import jax  # noqa: E402,F401  (rotjax itself turns on float64: tests/test_strength_setup.py checks it)
