@@ -103,16 +103,20 @@ def _scenes_in_order(names, jobs, out):
 
 def _scenes_in_parallel(names, jobs, out):
     """The scenes shared out over ``jobs`` worker processes, each with XLA's thread pool of one
-    thread (two processes' pools would compete for the same cores), longest first when an earlier
-    summary in ``out`` says how long each took."""
+    thread (two processes' pools would compete for the same cores), longest first (the seconds of
+    an earlier summary in ``out``, else :data:`rotjax.scenes.TYPICAL_SECONDS`)."""
     import concurrent.futures as cf
     import multiprocessing
 
+    from .scenes import TYPICAL_SECONDS
+
+    cost = dict(TYPICAL_SECONDS)
     try:
         before = json.loads((out / "summary.json").read_text())
-        cost = {n: float(before[n]["seconds"]) for n in names if isinstance(before.get(n), dict) and "seconds" in before[n]}
+        cost.update({n: float(before[n]["seconds"]) for n in names
+                     if isinstance(before.get(n), dict) and isinstance(before[n].get("seconds"), (int, float))})
     except (OSError, ValueError, TypeError, KeyError):
-        cost = {}
+        pass
     order = sorted(names, key=lambda n: -cost.get(n, 0.0))
     previous = os.environ.get("XLA_FLAGS")
     os.environ["XLA_FLAGS"] = f"{previous or ''} {ONE_THREAD_XLA}".strip()  # the workers inherit it

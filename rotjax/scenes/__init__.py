@@ -12,6 +12,38 @@ from collections.abc import Callable
 SCENES: dict[str, Callable] = {}
 
 
+# Seconds each scene took on 2 cores with nothing compiled (one worker of `rotjax scenes --jobs 2`):
+# only the order in which worker processes start the scenes (longest first) depends on them; a
+# summary.json of an earlier run in the output folder takes precedence.
+TYPICAL_SECONDS: dict[str, float] = {
+    "fig9_bifurcation_ix_gt_iy": 2,
+    "example_2_1_conservation": 5,
+    "fig9_bifurcation_ix_eq_iy": 4,
+    "fig5a_radial_disc_momentum": 3,
+    "fig5b_transverse_disc_momentum": 3,
+    "planar_chain_equilibria": 3,
+    "string_stiffness_fig6": 4,
+    "string_stiffness_fig7": 2,
+    "campbell_planar_pendulum": 6,
+    "campbell_uj_pendulum": 14,
+    "growth_rates_51_vs_55": 4,
+    "campbell_chain": 17,
+    "example_2_1_steady_rotation": 6,
+    "example_2_1_precession": 9,
+    "body_beam_settling": 23,
+    "beam_hierarchy": 44,
+    "sweep_uj_atlas": 8,
+    "sweep_eb_departure": 20,
+    "sweep_spinup_peak": 8,
+    "spinup": 53,
+    "design_taper_max_frequency": 28,
+    "design_campbell_clearance": 34,
+    "design_spinup_lag": 43,
+    "design_uj_branch_point": 26,
+    "accuracy_tradeoff": 55,
+}
+
+
 def scene(name: str):
     """Register a scene under ``name``."""
 
