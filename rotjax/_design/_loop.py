@@ -11,7 +11,6 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optax
 
 from .._core._results import RESULTS
 
@@ -106,6 +105,8 @@ def _initial_penalty(f, h, g):
 
 
 def _iteration(problem, opt, method, tol, lo, hi, s: _State) -> _State:
+    import optax
+
     (f, h, g), pull = jax.vjp(problem, s.x)
     dtype = s.x.dtype
     s = eqx.tree_at(lambda t: t.rho, s, jnp.where(jnp.isnan(s.rho), _initial_penalty(f, h, g), s.rho).astype(dtype))

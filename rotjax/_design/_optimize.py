@@ -42,17 +42,19 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optax
 
 from .._core._results import AbstractResult, RESULTS, is_successful, raise_if_failed
 from .._core._validate import _concrete
 from ._loop import _CODES, _Problem, _State, _initial, _ravel, _run
+
+if TYPE_CHECKING:  # imported where used, so that ``import rotjax`` does not load it
+    import optax
 
 
 class AugmentedLagrangian(eqx.Module):
@@ -137,11 +139,15 @@ class DesignResult(AbstractResult):
 def _default_optimizer():
     """``optax.lbfgs()``, one instance (its functions are static arguments of the compiled loop:
     a new instance per call would compile the loop again)."""
+    import optax
+
     return optax.lbfgs()
 
 
 @functools.lru_cache(maxsize=64)
 def _with_extra_args(tx):
+    import optax
+
     return optax.with_extra_args_support(tx)
 
 
@@ -246,6 +252,8 @@ def optimize(
     >>> print(f"{float(res.multipliers['equality'][0]):.4f}")
     -1.0000
     """
+    import optax
+
     if not callable(objective):
         raise ValueError(f"'objective' must be a function of x, got {type(objective).__name__}")
     leaves = jax.tree_util.tree_leaves(x0)
