@@ -89,3 +89,30 @@ def test_campbell_that_hung_finishes():
     env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0 and "done" in out.stdout, out.stderr[-2000:]
+
+
+def test_host_linear_algebra_runs_on_one_blas_thread():
+    """rotjax's host NumPy (route planning, mode tracking) runs with the BLAS libraries limited to
+    one thread (spinning OpenBLAS workers took the cores from the next XLA kernel:
+    rotjax/_core/_host.py), and the caller's setting comes back afterwards, also after an error."""
+    import scipy.linalg  # noqa: F401 - SciPy's BLAS too (jaxlib's CPU LAPACK kernels call it)
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from rotjax._core._host import one_blas_thread
+
+    seen = []
+
+    @one_blas_thread
+    def host(fail=False):
+        seen.append({i["filepath"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"})
+        if fail:
+            raise RuntimeError("inside")
+
+    with threadpool_limits(limits=2, user_api="blas"):
+        before = {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
+        host()
+        with pytest.raises(RuntimeError, match="inside"):
+            host(fail=True)
+        after = {i["filepath"]: i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"}
+    assert before and set(before.values()) == {2} and after == before
+    assert all(set(s.values()) == {1} and set(s) == set(before) for s in seen)

@@ -9,6 +9,7 @@ import dataclasses
 
 import numpy as np
 
+from .._core._host import one_blas_thread
 from .._core._results import RESULTS
 from .._linearization import _linearize as lin
 from .._linearization._stability import STABILITY_LABELS  # the one definition (linearisation room)
@@ -43,6 +44,17 @@ def _polyline_distance(u: np.ndarray, pts: np.ndarray) -> float:
     return float(np.min(np.linalg.norm(a + t[:, None] * d - u, axis=1)))
 
 
+@one_blas_thread
+def _state_eigenvalues(m, c, g, k) -> np.ndarray:
+    """The ``2n`` eigenvalues of the state matrix, sorted by imaginary, then real part."""
+    n = m.shape[-1]
+    a = np.zeros((2 * n, 2 * n))
+    a[:n, n:] = np.eye(n)
+    a[n:] = -np.linalg.solve(m, np.concatenate([k, c + g], axis=1))
+    lam = np.linalg.eigvals(a)
+    return lam[np.lexsort((lam.real, lam.imag))]
+
+
 def spectra(tracer: Tracer):
     """``spectra(points) -> (eigenvalues (N, 2n), stability codes (N,), momenta (N,))``: from the
     linearisation of each point (computed with it by the point kernel); the ``2n`` eigenvalues of
@@ -56,12 +68,7 @@ def spectra(tracer: Tracer):
         for p in points:
             mat = tracer.linearized(p).matrices
             m, c, g, k = mat.M, mat.C, mat.G, mat.K
-            n = m.shape[-1]
-            a = np.zeros((2 * n, 2 * n))
-            a[:n, n:] = np.eye(n)
-            a[n:] = -np.linalg.solve(m, np.concatenate([k, c + g], axis=1))
-            lam = np.linalg.eigvals(a)
-            eig.append(lam[np.lexsort((lam.real, lam.imag))])
+            eig.append(_state_eigenvalues(m, c, g, k))
             li = lin.Linearization(M=m, C=c, G=g, K=k, q=np.zeros(0), omega=np.zeros(()))
             codes.append(int(lin.stability_code(li)))
             mom.append(float(mat.momentum))

@@ -16,6 +16,7 @@ import equinox as eqx
 import jax
 import numpy as np
 
+from .._core._host import one_blas_thread
 from ._routes import GENERIC, GYRO_DEFINITE, GYRO_KREIN, SYMMETRIC, eps_of
 
 METHODS = ("auto", "symmetric", "gyroscopic", "generic")
@@ -102,6 +103,7 @@ def _omega2(omega, batch_shape):
     return w2.reshape(batch_shape)
 
 
+@one_blas_thread
 def plan_spectrum(M, C, G, K, *, method: str = "auto", omega=None) -> SpectrumPlan:
     """The one planner of spectrum routes.
 
@@ -150,6 +152,7 @@ def plan_spectrum(M, C, G, K, *, method: str = "auto", omega=None) -> SpectrumPl
     return SpectrumPlan(mode, (GYRO_DEFINITE, GYRO_KREIN), method)
 
 
+@one_blas_thread
 def plan_batch(M, C, G, K, *, method: str = "auto", omega=None) -> list[tuple[np.ndarray | None, SpectrumPlan]]:
     """Plans for a concrete batch ``(N, n, n)``: ``[(indices, plan), ...]`` covering the batch, one
     static route per group where the points need different gyroscopic routes (a ``lax.switch``

@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .._core._host import one_blas_thread
+
 
 def _scale(lam) -> float:
     return max(float(np.max(np.abs(np.where(np.isfinite(lam), lam, 0)))), np.finfo(float).tiny)
@@ -32,6 +34,7 @@ def assignment_cost(a, lam_a, b, lam_b, *, weight: float, scale: float, mismatch
     return 1 - mac + weight * dist
 
 
+@one_blas_thread
 def track_modes(modes: ArrayLike, eigenvalues: ArrayLike, *, weight: float = 0.05) -> np.ndarray:
     """Permutations following modes from step to step by their shapes (MAC, with a penalty on
     the eigenvalue's distance from its linear extrapolation), solved as an assignment problem.
@@ -74,6 +77,7 @@ def track_modes(modes: ArrayLike, eigenvalues: ArrayLike, *, weight: float = 0.0
     return perm
 
 
+@one_blas_thread
 def match_modes(ref_modes, ref_lam, modes, lam, *, weight: float = 0.05) -> np.ndarray:
     """For each step, the positions in ``lam`` ``(N, m)`` of the modes matching the reference ones
     (``ref_modes`` ``(N, m, k)``, ``ref_lam`` ``(N, k)``) by shape: ``(N, k)`` integers."""
