@@ -36,6 +36,7 @@ from .._core._model import AbstractModel
 from .._core._results import RESULTS, raise_if_failed
 from .._core._validate import as_state
 from ._operators import Linearization, about, about_jit, operators, undeformed_state
+from ._polynomial import quadratic_about, rates_on_a_ray
 from ._series import LinearizationSeries, check_series_args, series_at, series_coefficients
 
 KINDS = ("point", "exact", "undeformed", "series")
@@ -134,6 +135,10 @@ class AboutPoint(AbstractLinearizationTarget):
         return about_jit(model, self.q, jnp.asarray(omega, self.q.dtype), rotation, "point")
 
     def linearize_batch(self, model: AbstractModel, omegas: ArrayLike, rotation: str, throw: bool) -> Linearization:
+        if self.q.ndim == 1:
+            lins = quadratic_about(model, self.q, omegas, rotation, "point")
+            if lins is not None:
+                return lins
         qs = jnp.broadcast_to(self.q, (omegas.shape[0], model.n_dof))
         return _batch_about(model, qs, omegas, rotation, "point")
 
@@ -150,8 +155,12 @@ class AboutUndeformed(AbstractLinearizationTarget):
         return about_jit(model, q0, jnp.asarray(omega, q0.dtype), rotation, "undeformed")
 
     def linearize_batch(self, model: AbstractModel, omegas: ArrayLike, rotation: str, throw: bool) -> Linearization:
-        qs = jnp.broadcast_to(undeformed_state(model), (omegas.shape[0], model.n_dof))
-        return _batch_about(model, qs, omegas, rotation, "undeformed")
+        q0 = undeformed_state(model)
+        lins = quadratic_about(model, q0, omegas, rotation, "undeformed")
+        if lins is not None:
+            return lins
+        return _batch_about(model, jnp.broadcast_to(q0, (omegas.shape[0], model.n_dof)), omegas, rotation,
+                            "undeformed")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -344,14 +353,10 @@ class SeriesInOmega(AbstractLinearizationTarget):
         if not model.spatial:
             ser = series_coefficients(model, order=order, rotation=rotation, taylor=self.taylor)
             return ser, omegas
-        w = np.asarray(omegas, dtype=np.float64)
-        norms = np.linalg.norm(w, axis=1)
-        if not np.any(norms > 0):
+        ray = rates_on_a_ray(omegas)
+        if ray is None:
             return None
-        d = w[int(np.argmax(norms))] / np.max(norms)
-        s = w @ d
-        if np.max(np.abs(w - s[:, None] * d[None, :])) > 1e3 * np.finfo(float).eps * np.max(norms):
-            return None
+        d, s = ray
         ser = series_coefficients(model, order=order, direction=jnp.asarray(d, omegas.dtype),
                                   rotation=rotation, taylor=self.taylor)
         return ser, jnp.asarray(s, omegas.dtype)
