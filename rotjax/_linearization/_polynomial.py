@@ -15,7 +15,7 @@ every rate from the operators at three rates ``-h, 0, h`` (``h`` the largest rat
 the interpolating quadratic is exact. That it is a quadratic is not assumed: the operators are
 also computed at a fourth rate, :math:`h/\sqrt3` (where the interpolation error of a cubic term is
 largest on ``[-h, h]``), and the polynomial is used only if it reproduces them there to
-``16 n eps`` of each matrix's size; otherwise (a rate-dependent potential, a model written with
+``16 n eps`` of each matrix's size (and every matrix is finite); otherwise (a rate-dependent potential, a model written with
 higher powers of the rate) every rate gets its own Hessian, as before.
 
 Spatial rates use this along a ray, ``omega = s d`` (``s`` the abscissa on the unit direction
@@ -29,7 +29,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ._operators import Linearization, about, finite_result
+from .._core._results import RESULTS
+from ._operators import Linearization, operators
 
 
 def rates_on_a_ray(omegas) -> tuple[np.ndarray, np.ndarray] | None:
@@ -48,57 +49,60 @@ def rates_on_a_ray(omegas) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 @eqx.filter_jit
-def _quadratic_about(model, q, s, direction, rotation, kind):
-    """The linearisations about ``q`` at the rates ``s * direction`` (``direction`` ``None``:
-    planar, the rates are ``s``) from the quadratic through ``-h, 0, h``, and whether it
-    reproduces the operators at ``h / sqrt(3)`` (module docstring)."""
-    dt = q.dtype
-    h = jnp.max(jnp.abs(s))
-    h = jnp.where(h > 0, h, jnp.ones((), dt))
-    nodes = jnp.stack([-h, jnp.zeros((), dt), h, h / jnp.sqrt(jnp.asarray(3.0, dt))])
+def _node_operators(model, q, nodes, direction, rotation, kind):
+    """``(M, C, G, K)`` about ``q`` at the rates ``nodes`` (times ``direction`` in space), stacked:
+    the only compiled program of the polynomial path (the interpolation is host NumPy: a
+    program evaluating it at every rate would compile for longer than it runs)."""
     rate = (lambda x: x) if direction is None else (lambda x: x * direction)
-    at = jax.vmap(lambda x: about(model, q, rate(x), rotation, kind))(nodes)
-    tol = 16 * q.shape[0] * jnp.finfo(dt).eps
+    return jax.vmap(lambda x: operators(model, q, rate(x), rotation))(nodes)
 
-    def fit(X):
-        lo, mid, hi, check = X[0], X[1], X[2], X[3]
-        c1 = (hi - lo) / (2 * h)
-        c2 = (hi + lo - 2 * mid) / (2 * h * h)
-        t = nodes[3]
-        size = jnp.max(jnp.abs(X[:3]))
-        ok = jnp.max(jnp.abs(mid + t * (c1 + t * c2) - check)) <= tol * size
-        return (mid, c1, c2), ok
 
-    coef, ok = zip(*(fit(X) for X in (at.M, at.G, at.K)))
-    C = at.C[1]  # the Rayleigh function does not depend on the rate
-
-    def one(x):
-        M, G, K = (c0 + x * (c1 + x * c2) for c0, c1, c2 in coef)
-        return Linearization(M, C, G, K, q, rate(x), kind=kind, rotation=rotation,
-                             result=finite_result(M, C, G, K))
-
-    return jax.vmap(one)(s), ok[0] & ok[1] & ok[2]
+def _fit(X, h, t, tol):
+    """The quadratic through ``X[0..2]`` at ``-h, 0, h`` and whether it gives ``X[3]`` at ``t``."""
+    lo, mid, hi, check = X
+    c1 = (hi - lo) / (2 * h)
+    c2 = (hi + lo - 2 * mid) / (2 * h * h)
+    size = np.max(np.abs(X[:3]))
+    ok = bool(np.max(np.abs(mid + t * (c1 + t * c2) - check)) <= tol * size)
+    return (mid, c1, c2), ok
 
 
 def quadratic_about(model, q, omegas, rotation, kind) -> Linearization | None:
     """The batch of linearisations about ``q`` at ``omegas`` from three Hessians (module
     docstring), or ``None`` when the operators are not a quadratic in the rate along them (or
-    spatial rates are not on one ray): the caller then computes one Hessian per rate. Host
-    code: decides on concrete rates."""
+    spatial rates are not on one ray, or a matrix is not finite): the caller then computes one
+    Hessian per rate. Host code: decides on concrete rates."""
+    dt = np.dtype(q.dtype)
     if model.spatial:
         ray = rates_on_a_ray(omegas)
         if ray is None:
             return None
         d, s = ray
-        direction, s = jnp.asarray(d, q.dtype), jnp.asarray(s, q.dtype)
+        direction = jnp.asarray(d, dt)
     else:
-        direction, s = None, jnp.asarray(omegas, q.dtype)
-    lins, ok = _quadratic_about(model, q, s, direction, rotation, kind)
-    if not bool(ok):
+        direction, s = None, np.asarray(omegas, np.float64)
+    s = s.astype(dt)
+    h = np.max(np.abs(s))
+    h = h if h > 0 else dt.type(1)
+    t = h / np.sqrt(dt.type(3))
+    nodes = np.array([-h, 0, h, t], dt)
+    at = [np.asarray(X) for X in _node_operators(model, q, jnp.asarray(nodes), direction, rotation, kind)]
+    if not all(np.all(np.isfinite(X)) for X in at):
         return None
-    if direction is not None:  # the rates as given, not as reconstructed from the ray
-        lins = eqx.tree_at(lambda l: l.omega, lins, jnp.asarray(omegas, q.dtype))
-    return lins
+    tol = 16 * q.shape[0] * np.finfo(dt).eps
+    fits = [_fit(X, nodes[2], nodes[3], tol) for X in (at[0], at[2], at[3])]
+    if not all(ok for _, ok in fits):
+        return None
+    x = s[:, None, None]
+    M, G, K = (c0 + x * (c1 + x * c2) for (c0, c1, c2), _ in fits)
+    C = np.broadcast_to(at[1][1], M.shape)  # the Rayleigh function does not depend on the rate
+    if not (np.all(np.isfinite(M)) and np.all(np.isfinite(G)) and np.all(np.isfinite(K))):
+        return None
+    n = s.shape[0]
+    result = jax.tree_util.tree_map(lambda a: np.broadcast_to(a, (n,)), RESULTS.successful)
+    return Linearization(jnp.asarray(M), jnp.asarray(C), jnp.asarray(G), jnp.asarray(K),
+                         jnp.asarray(np.broadcast_to(np.asarray(q), (n, q.shape[0]))),
+                         jnp.asarray(omegas, dt), kind=kind, rotation=rotation, result=result)
 
 
 __all__ = ["quadratic_about", "rates_on_a_ray"]
