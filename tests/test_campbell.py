@@ -52,6 +52,36 @@ def test_tracking_through_veering():
     assert m0[0, 0] > 0.99 and m0[-1, 1] > 0.9  # starts as x, ends as y
 
 
+def test_assignment_is_scipys():
+    """rj.track_modes' assignment (row minima when they are unique and in distinct columns, else
+    SciPy's Hungarian algorithm) equals scipy.optimize.linear_sum_assignment on 400 random costs:
+    square and rectangular, near-permutations (the shortcut), ties and crossed minima (SciPy)."""
+    from scipy.optimize import linear_sum_assignment
+
+    from rotjax._linearization._tracking import assign
+
+    rng = np.random.default_rng(7)
+    shortcut = 0
+    for trial in range(400):
+        k = int(rng.integers(1, 9))
+        m = k + int(rng.integers(0, 3))
+        cost = rng.random((k, m))
+        if trial % 4 == 0:  # a near-permutation: the shortcut
+            cost[np.arange(k), rng.permutation(m)[:k]] -= 2.0
+        elif trial % 4 == 1:  # ties
+            cost = np.round(cost * 2) / 2
+        srt = np.sort(cost, axis=1)
+        plain = np.unique(np.argmin(cost, axis=1)).size == k and (m == 1 or np.all(srt[:, 0] < srt[:, 1]))
+        rows, cols = assign(cost)
+        ref_rows, ref_cols = linear_sum_assignment(cost)
+        np.testing.assert_array_equal(rows, ref_rows)
+        assert cost[rows, cols].sum() == pytest.approx(cost[ref_rows, ref_cols].sum(), abs=1e-12)
+        if len(set(np.round(cost.ravel(), 12))) == cost.size:  # no ties: the optimum is unique
+            np.testing.assert_array_equal(cols, ref_cols)
+        shortcut += plain
+    assert 100 <= shortcut < 400  # both paths were taken
+
+
 def test_uj_pendulum_campbell_trivial_branch():
     """Exact kind along the branch from q = 0 (trivial: q stays 0, also past the pitchforks):
     frequencies are the roots of (51) without damping, lambda^2 = (-b +- sqrt(b^2 - 4c))/2,

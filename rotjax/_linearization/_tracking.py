@@ -1,4 +1,5 @@
-r"""Following modes by their shapes (host code, NumPy and SciPy's Hungarian algorithm).
+r"""Following modes by their shapes (host code: NumPy, and SciPy's Hungarian algorithm where the
+assignment is not plain).
 
 The cost of assigning mode ``i`` of one spectrum to mode ``j`` of another is
 :math:`1 - \mathrm{MAC}_{ij} + w\,|\lambda_i - \lambda_j|/s`, with the modal assurance criterion
@@ -34,6 +35,24 @@ def assignment_cost(a, lam_a, b, lam_b, *, weight: float, scale: float, mismatch
     return 1 - mac + weight * dist
 
 
+def assign(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(rows, cols)`` of the least-cost assignment of the rows of ``cost`` ``(k, m)``, ``k <= m``,
+    as ``scipy.optimize.linear_sum_assignment`` gives it. When every row has a unique smallest entry
+    and those lie in different columns, that choice is the assignment: the sum of the row minima
+    bounds every assignment's cost from below, and any other choice misses some row's unique
+    minimum, so it is the only optimum and SciPy returns it too. Only the other steps (modes
+    exchanging shapes, ties) call SciPy, whose import alone is a third of a second."""
+    k, m = cost.shape
+    cols = np.argmin(cost, axis=1)
+    if np.all(np.isfinite(cost)) and np.unique(cols).size == k:
+        two = np.partition(cost, 1, axis=1)[:, :2] if m > 1 else None
+        if two is None or np.all(two[:, 0] < two[:, 1]):
+            return np.arange(k), cols
+    from scipy.optimize import linear_sum_assignment
+
+    return linear_sum_assignment(cost)
+
+
 @one_blas_thread
 def track_modes(modes: ArrayLike, eigenvalues: ArrayLike, *, weight: float = 0.05) -> np.ndarray:
     """Permutations following modes from step to step by their shapes (MAC, with a penalty on
@@ -59,8 +78,6 @@ def track_modes(modes: ArrayLike, eigenvalues: ArrayLike, *, weight: float = 0.0
     array([[0, 1],
            [1, 0]])
     """
-    from scipy.optimize import linear_sum_assignment
-
     modes = np.asarray(modes)
     lam = np.asarray(eigenvalues)
     N, m = lam.shape
@@ -72,7 +89,7 @@ def track_modes(modes: ArrayLike, eigenvalues: ArrayLike, *, weight: float = 0.0
         with np.errstate(invalid="ignore"):
             pred = lp if i == 1 else 2 * lp - lam[i - 2, perm[i - 2]]
         cost = assignment_cost(modes[i - 1][:, perm[i - 1]], pred, modes[i], lam[i], weight=weight, scale=scale)
-        rows, cols = linear_sum_assignment(cost)
+        rows, cols = assign(cost)
         perm[i, rows] = cols
     return perm
 
@@ -81,13 +98,11 @@ def track_modes(modes: ArrayLike, eigenvalues: ArrayLike, *, weight: float = 0.0
 def match_modes(ref_modes, ref_lam, modes, lam, *, weight: float = 0.05) -> np.ndarray:
     """For each step, the positions in ``lam`` ``(N, m)`` of the modes matching the reference ones
     (``ref_modes`` ``(N, m, k)``, ``ref_lam`` ``(N, k)``) by shape: ``(N, k)`` integers."""
-    from scipy.optimize import linear_sum_assignment
-
     N, _, k = ref_modes.shape
     idx = np.zeros((N, k), dtype=int)
     scale = _scale(ref_lam)
     for i in range(N):
         cost = assignment_cost(ref_modes[i], ref_lam[i], modes[i], lam[i], weight=weight, scale=scale)
-        rows, cols = linear_sum_assignment(cost)
+        rows, cols = assign(cost)
         idx[i, rows] = cols
     return idx
