@@ -500,9 +500,15 @@ def _public_frequencies(model, omega):
 
 def test_public_surface_frequencies():
     beam = NoShearBeam(n=8, length=1.0, EI=1.0, EA=1e4, rhoA=1.0)
-    f = np.asarray(_public_frequencies(beam, jnp.asarray(0.0)))[:3]
+    every = np.asarray(_public_frequencies(beam, jnp.asarray(0.0)))
+    f = every[:3]
     np.testing.assert_allclose(f, BETA**2, rtol=1e-3)  # n = 8: discretisation error 6e-4
-    np.testing.assert_allclose(f, frequencies(*analyse(beam, 0.0)[2:]), rtol=1e-10)
+    # the symmetric eigensolve's rounding of nu_1: eps ||L^-1 K L^-T|| / (2 nu_1^2) ~ eps (nu_max / nu_1)^2 / 2
+    # (1.0e-9 here, nu_max = 7.6e3 an axial mode). Measured against a 40-digit eigensolve of the same
+    # matrices: the library 6e-11 (default LLVM level) to 1.6e-10 (level 0, this suite), the test's own
+    # spectrum below 6e-13; the rounding depends on the machine's BLAS kernels
+    rtol = np.finfo(float).eps * (every.max() / every[0]) ** 2
+    np.testing.assert_allclose(f, frequencies(*analyse(beam, 0.0)[2:]), rtol=rtol)
     f = np.asarray(_public_frequencies(beam, jnp.asarray(2.0)))[:3]  # about q0, not an equilibrium
     np.testing.assert_allclose(f, beam_frequencies("eb", 2.0), rtol=1e-3)
     # the exact beam with rhoI = 0 (default): massless alpha dofs, singular mass matrix, which the

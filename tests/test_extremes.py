@@ -342,10 +342,13 @@ def test_kelvin_voigt_damping_tiny_to_overdamped():
     32 eigenvalues match the pairs to 1.2e-10 relative for tau = 1e-12 .. 0.1 (overdamped high modes
     from tau ~ 0.1) and to 1.4e-8 at tau = 10 (all overdamped: the slow roots ~ -1/tau sit under
     the rounding of a state matrix of norm ~ tau omega_max^2). The damping of the first mode, Re lambda_1
-    = -tau omega_1^2 / 2, is resolved to ~1e-14 absolute: relative error 1.4e-3 at tau = 1e-12
-    (damping ratio 1.8e-12), 5e-6 at 1e-9, 2e-8 at 1e-6."""
+    = -tau omega_1^2 / 2, is resolved to the state-matrix eigensolver's rounding, eps omega_max absolute
+    (3.9e-13; omega_max = 1745): measured 0.14 to 0.29 of it on an AMD EPYC (relative error 8.9e-3 at
+    tau = 1e-12, damping ratio 1.8e-12; 1.8e-5 at 1e-9; 1.8e-8 at 1e-6) and 1.4e-3, 5e-6, 2e-8 on the
+    machine of the earlier sessions; 1e-9 relative from tau = 0.1 on."""
     wk = freqs(InextensibleBeam(n=16), 0.0, k=16)
-    for tau, re_tol in ((1e-12, 5e-3), (1e-9, 2e-5), (1e-6, 1e-7), (1e-1, 1e-9), (10.0, 1e-9)):
+    floor = np.finfo(float).eps * wk[-1]
+    for tau, re_tol in ((1e-12, 0.0), (1e-9, 0.0), (1e-6, 0.0), (1e-1, 1e-9), (10.0, 1e-9)):
         lin = rj.linearize(InextensibleBeam(n=16, damping=tau), omega=0.0, kind="exact")
         np.testing.assert_allclose(np.asarray(lin.C), tau * np.asarray(lin.K), rtol=1e-12, atol=1e-14 * tau)
         lam = np.asarray(lin.spectrum().all_eigenvalues())
@@ -356,7 +359,7 @@ def test_kelvin_voigt_damping_tiny_to_overdamped():
         if tau < 1:
             z = -tau * wk[0] ** 2 / 2 + 1j * wk[0] * math.sqrt(1 - (tau * wk[0] / 2) ** 2)
             got = lam[np.argmin(np.abs(lam - z))]
-            assert abs(got.real / z.real - 1) < re_tol, (tau, got, z)
+            assert abs(got.real - z.real) < max(re_tol * abs(z.real), floor), (tau, got, z)
 
 
 # ----------------------------------------------------------------------------------------------
