@@ -333,7 +333,11 @@ def test_choose_model_default_reference_is_the_converged_exact_beam():
     assert conv is not None and conv.result == rj.RESULTS.successful
     colloc = np.stack([cheb("exact", w) for w in omegas])
     assert np.max(np.abs(ch.reference / colloc - 1)) <= 1e-3, (ch.reference, colloc)
-    np.testing.assert_allclose(ch.values["series order 2"], ch.values["inextensible spectral n=10"], rtol=1e-10)
+    # the same operators, two eigensolves: equal to the rounding of nu_1 by a symmetric eigensolve,
+    # eps (nu_max / nu_1)^2 (5.5e-10 at omega = 0, nu_max = 5.5e3; measured 1.6e-10 on an AMD EPYC)
+    every = np.asarray(rj.linearize(spectral(), omega=0.0, kind="exact").frequencies())
+    rtol = np.finfo(float).eps * (every.max() / every[0]) ** 2
+    np.testing.assert_allclose(ch.values["series order 2"], ch.values["inextensible spectral n=10"], rtol=rtol)
     e0 = ch.errors["series order 0"]
     assert e0[-1] > 10 * ch.rtol > e0[0]
     assert ch.best in ("inextensible spectral n=10", "series order 2")
