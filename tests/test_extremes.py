@@ -262,13 +262,18 @@ def test_soft_bending_lowest_mode_is_not_resolved():
 
 @pytest.mark.slow
 def test_chain_at_512_links():
-    """The inextensible chain keeps order 2 to n = 512 (no rounding floor): cantilever errors
-    1.4e-6, 6.1e-6, 1.0e-5 at n = 512 (fitted orders 2.0-2.3 over 128, 256, 512)."""
+    """The inextensible chain keeps order 2 to n = 512, to within the eigensolve's rounding of the
+    first mode: cantilever errors at n = 512 of 1.4e-6, 6.1e-6, 1.0e-5 (fitted orders 2.0-2.3 over
+    128, 256, 512) on the machine of the earlier sessions, 2.2e-6, 6.0e-6, 1.0e-5 on an AMD EPYC
+    (the first mode 4.6e-7 above its O(h^2) extrapolation 1.77e-6 from n = 256: order 1.67 from
+    256 to 512, the other modes 2.00-2.02). The rounding depends on the BLAS kernels; the orders
+    from 128 to 256 are 1.99-2.00 on both machines."""
     ns = (128, 256, 512)
     errs = np.array([np.abs(freqs(InextensibleBeam(n=n), 0.0) / BETA2[:3] - 1) for n in ns])
-    assert np.all(errs[-1] < [2e-6, 8e-6, 1.3e-5]), errs
-    p = orders(ns, errs)
-    assert np.all((p > 1.85) & (p < 2.45)), p
+    assert np.all(errs[-1] < [3e-6, 8e-6, 1.3e-5]), errs
+    p = orders(ns, errs)  # rows: 128 -> 256, 256 -> 512
+    assert np.all(np.abs(p[0] - 2.0) < 0.1), p
+    assert np.all((p[1, 1:] > 1.85) & (p[1, 1:] < 2.45)) and 1.6 < p[1, 0] < 2.45, p
 
 
 @pytest.mark.slow
@@ -278,7 +283,9 @@ def test_spectral_degree_near_its_rounding_limit():
     spectral convergence. Measured first-frequency errors through rj.linearize(...).frequencies()
     (structure-preserving symmetric route): 5.5e-9, 7.2e-7, 2.1e-6, 8.8e-6 at n = 16, 32, 40, 48;
     SciPy's generalized symmetric eigensolver on the same matrices: 4.7e-11, 4.8e-9, 1.6e-8,
-    7.2e-8 (the library's route loses ~100x: requested). Above n = 40 the model warns."""
+    7.2e-8 (the library's route loses ~100x: requested). Above n = 40 the model warns. On an AMD
+    EPYC (other BLAS kernels, other rounding) at n = 16: the library 6.6e-9, SciPy 3.6e-10; the
+    bound of both is eps (omega_max/omega_1)^2 = 1.4e-8."""
     rows = {}
     for n in (16, 32, 40, 48):
         with warnings.catch_warnings(record=True) as rec:
@@ -289,7 +296,7 @@ def test_spectral_degree_near_its_rounding_limit():
         lib = abs(float(lin.frequencies()[0]) / BETA2[0] - 1)
         scipy_f = math.sqrt(sl.eigh(np.asarray(lin.K), np.asarray(lin.M), eigvals_only=True)[0])
         rows[n] = (lib, abs(scipy_f / BETA2[0] - 1))
-    assert rows[16][0] < 2e-8 and rows[16][1] < 2e-10
+    assert rows[16][0] < 2e-8 and rows[16][1] < 1e-9
     assert rows[32][0] < 3e-6 and rows[48][0] < 3e-5
     assert rows[48][0] > rows[16][0] * 100  # the floor is real
     assert all(rows[n][1] < rows[n][0] for n in rows)

@@ -507,7 +507,9 @@ def test_large_resolution():
     lowest modes: measured 1.1e-7 at n = 64 with a symmetric-definite eigensolver."""
     e64 = np.abs(frequencies(InextensibleBeam(n=64)) / cantilever() - 1)
     e256 = np.abs(frequencies(InextensibleBeam(n=256)) / cantilever() - 1)
-    np.testing.assert_allclose(e64 / e256, 16.0, rtol=0.03)  # measured 15.72, 15.99, 15.99: rounding ~1e-7 in mode 1
+    # measured 15.72, 15.99, 15.99 on the earlier sessions' machine, 16.50, 15.99, 15.99 on an AMD EPYC:
+    # rounding of 1e-7 to 2e-7 in mode 1 (error 7e-6), depending on the BLAS kernels
+    np.testing.assert_allclose(e64 / e256, 16.0, rtol=0.05)
     assert np.max(e256) < 5e-5  # measured 7e-6, 2.4e-5, 4.0e-5
     with pytest.warns(RuntimeWarning, match="ill-conditioned"):
         beam = InextensibleBeam(n=64, discretization="spectral")
