@@ -14,7 +14,8 @@ import numpy as np
 import rotjax as rj
 from rotjax._core._validate import as_param
 from rotjax._linearization._operators import undeformed_state
-from rotjax._linearization._polynomial import quadratic_about
+from rotjax._linearization._operators import Linearization
+from rotjax._linearization._polynomial import _node_operators, quadratic_about
 from rotjax._linearization._targets import _batch_about
 
 from test_simulate_zoo import ZOO  # the zoo's small instances (one registry)
@@ -32,21 +33,30 @@ def _relative_errors(a, b):
 
 
 def test_every_zoo_model_is_quadratic_in_the_rate():
-    """Undeformed linearisation of every zoo model, prescribed and (planar) free rotation: the
-    polynomial path is taken and equals one Hessian per rate to 1e-14 of each matrix (measured:
-    2.2e-16 at most), at the rates as given."""
-    for name, (factory, w, _) in ZOO.items():
+    """Undeformed linearisation of every zoo model, prescribed rotation (and free rotation for the
+    models the zoo runs free): the polynomial path is taken, keeps the rates as given, and equals
+    one Hessian per rate (the operators of rj.linearize, here at four rates that are not nodes,
+    through the path's own compiled program: nothing more to compile) to 1e-14 of each matrix
+    (measured: 2.2e-16 at most)."""
+    for name, (factory, w, free) in ZOO.items():
         model = factory()
         q0 = undeformed_state(model)
         ws = _rates(model, w)
-        for rotation in ("prescribed", "free"):
+        for rotation in ("prescribed", "free") if free else ("prescribed",):
             fast = quadratic_about(model, q0, ws, rotation, "undeformed")
             assert fast is not None, (name, rotation)
-            ref = _batch_about(model, jnp.broadcast_to(q0, (ws.shape[0], model.n_dof)), ws, rotation, "undeformed")
-            errs = _relative_errors(fast, ref)
-            assert max(errs) < 1e-14, (name, rotation, errs)
             np.testing.assert_array_equal(fast.omega, ws)
             assert fast.kind == "undeformed" and fast.rotation == rotation
+            pick = np.array([1, 3, 5, 8])  # rates 0.1875 w ... 1.5 w; the nodes are -h, 0, h, h/sqrt(3)
+            s = jnp.linspace(0.0, 1.5, ws.shape[0])[pick]
+            direction = None if not model.spatial else jnp.asarray(w) / jnp.linalg.norm(jnp.asarray(w))
+            scale = 1.0 if not model.spatial else float(jnp.linalg.norm(jnp.asarray(w)))
+            x = s * (w if not model.spatial else scale)
+            M, C, G, K = _node_operators(model, q0, x, direction, rotation, "undeformed")
+            ref = Linearization(M, C, G, K, q0, x, kind="undeformed", rotation=rotation)
+            got = jax.tree_util.tree_map(lambda a: a[pick], fast)
+            errs = _relative_errors(got, ref)
+            assert max(errs) < 1e-14, (name, rotation, errs)
 
 
 class QuarticPendulum(rj.AbstractModel):

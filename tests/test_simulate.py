@@ -306,6 +306,7 @@ def test_spinup_profile_against_closed_forms():
             rj.SpinUp(**bad)
 
 
+@pytest.mark.slow  # 21 s of compiling on a cold cache (CI runs the slow checks)
 def test_spinup_rate_is_traced_and_differentiable():
     """The profile's parameters are traced: d(y at the end of the ramp)/d(Os) of the driven disc by
     forward and reverse mode matches central differences (h = 1e-5: measured 3e-10 relative, the

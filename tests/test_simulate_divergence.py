@@ -42,6 +42,7 @@ def crossing_time(target, os_=6.0, ts_=15.0):
 T_CROSS = crossing_time(OMEGA1_0)  # 8.51 s
 
 
+@pytest.mark.slow  # 27 s of compiling on a cold cache (CI runs the slow checks)
 def test_issue_spinup_of_euler_bernoulli_beam_stops_with_a_message():
     """The issue's call: EulerBernoulliBeam(n=4), every default, ts = linspace(0, 20, 2001). It
     used to run for more than 15 minutes (the solver followed the exponential growth until its
