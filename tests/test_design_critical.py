@@ -290,6 +290,7 @@ def test_flutter_is_reported_not_mistaken_for_a_divergence():
         rj.critical_speed(p, 15.0, guess=INVERTED)
 
 
+@pytest.mark.slow  # 17 s of compiling on a cold cache (CI runs the slow checks)
 def test_flutter_onset_of_the_inverted_pendulum():
     w_ref, nu_ref = _inverted_onset(1.0, 0.9, 0.1)
     p = M.UniversalJointPendulum(Ix=1.0, Iy=0.9, Iz=0.1)

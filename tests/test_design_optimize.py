@@ -85,6 +85,7 @@ def _branch_point_margin(x):
     return jnp.array([_OMEGA_REQ - jnp.where(c.success, c.omega, jnp.nan)])
 
 
+@pytest.mark.slow  # 20 s of compiling on a cold cache (CI runs the slow checks)
 def test_closed_form_optimum_of_a_critical_speed_constraint():
     r = rj.optimize(_closest, _ID0, inequality=_branch_point_margin, lower=0.01, tol=1e-9, progress=False)
     d = 1.0 / _OMEGA_REQ**2

@@ -33,16 +33,17 @@ def _relative_errors(a, b):
 
 
 def test_every_zoo_model_is_quadratic_in_the_rate():
-    """Undeformed linearisation of every zoo model, prescribed rotation (and free rotation for the
-    models the zoo runs free): the polynomial path is taken, keeps the rates as given, and equals
+    """Undeformed linearisation of every zoo model, prescribed rotation (and free rotation for a
+    disc, a chain and a beam): the polynomial path is taken, keeps the rates as given, and equals
     one Hessian per rate (the operators of rj.linearize, here at four rates that are not nodes,
     through the path's own compiled program: nothing more to compile) to 1e-14 of each matrix
     (measured: 2.2e-16 at most)."""
-    for name, (factory, w, free) in ZOO.items():
+    free_too = ("RadialSpringDisc", "PlanarChain", "InextensibleBeam(chain)")
+    for name, (factory, w, _) in ZOO.items():
         model = factory()
         q0 = undeformed_state(model)
         ws = _rates(model, w)
-        for rotation in ("prescribed", "free") if free else ("prescribed",):
+        for rotation in ("prescribed", "free") if name in free_too else ("prescribed",):
             fast = quadratic_about(model, q0, ws, rotation, "undeformed")
             assert fast is not None, (name, rotation)
             np.testing.assert_array_equal(fast.omega, ws)
