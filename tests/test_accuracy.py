@@ -163,6 +163,7 @@ def frequencies(model, omega=0.0, k=3):
     return rj.linearize(model, omega=omega, kind="exact").frequencies()[:k]
 
 
+@pytest.mark.slow  # 17 s of compiling on a cold cache (CI runs the slow checks); the other rj.converge checks stay
 def test_cantilever_roots_by_the_chain():
     """The inextensible chain (Remark 3.5) at rest: frequencies -> (beta_k l)^2, cos b cosh b = -1
     (order 2)."""
