@@ -139,6 +139,7 @@ INTERNALS = (
     ("Spectrum routes and structure tests", "rotjax._linearization._routes"),
     ("Mode tracking", "rotjax._linearization._tracking"),
     ("Host linear algebra on one BLAS thread", "rotjax._core._host"),
+    ("Compile options of rotjax's programs", "rotjax._core._compile"),
     ("Locality (Theorem 4.1)", "rotjax._linearization._locality"),
     ("Continuation", "rotjax._continuation._continuation"),
     ("Continuation test functions", "rotjax._continuation._detectors"),

@@ -28,6 +28,7 @@ import jax.scipy.linalg as jsl
 import numpy as np
 
 from .._core import _mechanics as mech
+from .._core._compile import jit
 from .._core._model import AbstractModel
 from .._linearization import _linearize as lin
 from .._linearization._routh import free_linearization
@@ -303,7 +304,7 @@ def _compiled(name: str, fn: Callable, problem: Problem, *static) -> Callable:
         key, compiled = None, None
     if compiled is None:
         layout: list = []
-        compiled = jax.jit(_packed(lambda dyn_, *args: fn(eqx.combine(dyn_, skeleton), *args, *static), layout))
+        compiled = jit(_packed(lambda dyn_, *args: fn(eqx.combine(dyn_, skeleton), *args, *static), layout))
         if key is not None:
             _KERNELS[key], _LAYOUTS[key] = compiled, layout
     else:

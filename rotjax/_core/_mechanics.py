@@ -28,16 +28,17 @@ import functools
 import inspect
 from collections.abc import Callable
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
 
 from jax.typing import ArrayLike
 
+from ._compile import filter_jit
 from ._model import AbstractModel
-
 from ._validate import as_state, check_model, check_omega, check_rotation
+
+
 def _check(model, q, qdot, omega):
     """Check and convert the arguments of a public operator (:func:`as_state`'s one rule):
     returns ``(q, qdot, omega)`` as arrays of the model's working dtype."""
@@ -55,11 +56,11 @@ def _check(model, q, qdot, omega):
 def _compiled(fn):
     """Run a public operator as one compiled program when called eagerly (a notebook cell): the
     arguments are checked concretely first (finite states, the model's validity limits, with their
-    errors and warnings), then ``fn`` runs under :func:`equinox.filter_jit` (compiled once per
-    model structure and shapes, instead of dispatching every primitive of its derivatives one by
-    one: seconds on the first call of a chain). Under an outer ``jit``/``vmap``/``grad`` (traced
+    errors and warnings), then ``fn`` runs under :func:`equinox.filter_jit` with rotjax's compile
+    options (compiled once per model structure and shapes, instead of dispatching every primitive
+    of its derivatives one by one: seconds on the first call of a chain). Under an outer ``jit``/``vmap``/``grad`` (traced
     arguments) ``fn`` is called as it is."""
-    jitted = eqx.filter_jit(fn)
+    jitted = filter_jit(fn)
     signature = inspect.signature(fn)
 
     @functools.wraps(fn)

@@ -75,6 +75,7 @@ from .._core._validate import _concrete, as_state, check_model
 from .._equilibria._equilibrium import equilibrium
 from .._linearization._linearize import linearize
 from .._linearization._series import series_coefficients
+from .._core._compile import filter_jit
 
 KINDS = ("exact", "undeformed", "series")
 POINTS = ("auto", "fold", "branch_point", "flutter")
@@ -135,7 +136,7 @@ def _pick_mode(kmat, dk, mode):
     return phi, scale
 
 
-@eqx.filter_jit
+@filter_jit
 def _start_exact(model, w, guess, mode, max_steps):
     model = _stop(model)
     eq = equilibrium(model, omega=w, guess=guess, throw=False, max_steps=max_steps)
@@ -177,7 +178,7 @@ class _PencilStiffness(eqx.Module):
         return jnp.tensordot(powers, self.coefficients, axes=1)
 
 
-@eqx.filter_jit
+@filter_jit
 def _start_pencil(stiff, w, mode):
     stiff = _stop(stiff)
     kmat, dk = jax.jvp(stiff, (w,), (jnp.ones_like(w),))
@@ -200,7 +201,7 @@ def _outcome(sol, y, resid):
     return RESULTS.where(finite, r, RESULTS.critical_nonfinite)
 
 
-@eqx.filter_jit
+@filter_jit
 def _solve_exact(model, w0, q0, phi0, bp, kscale, solver, max_steps, atol):
     n = q0.shape[0]
     wscale = jnp.maximum(jnp.abs(w0), 1.0)
@@ -219,7 +220,7 @@ def _solve_exact(model, w0, q0, phi0, bp, kscale, solver, max_steps, atol):
                          sol.stats["num_steps"], jnp.zeros_like(y[2 * n]), kind="exact")
 
 
-@eqx.filter_jit
+@filter_jit
 def _solve_pencil(stiff, w0, phi0, kscale, solver, max_steps, kind):
     n = phi0.shape[0]
     args = (stiff, jax.lax.stop_gradient(phi0), jax.lax.stop_gradient(kscale))
@@ -259,7 +260,7 @@ def _flutter_residual(y, args):
                             jnp.stack([gv / kscale, gnu * nscale / kscale])])
 
 
-@eqx.filter_jit
+@filter_jit
 def _start_flutter(model, w, guess, max_steps):
     """The equilibrium at ``w``, the colliding pair's frequency and shape: the most unstable mode if
     the spectrum is off the axis, else the nearest adjacent pair of opposite Krein signature."""
@@ -284,7 +285,7 @@ def _start_flutter(model, w, guess, max_steps):
     return q, nu0, b, kscale, found, jnp.all(lin.C == 0)
 
 
-@eqx.filter_jit
+@filter_jit
 def _solve_flutter(model, w0, q0, nu0, b, kscale, found, solver, max_steps):
     n = q0.shape[0]
     nscale = jnp.maximum(jnp.abs(nu0), 1.0)

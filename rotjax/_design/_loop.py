@@ -13,6 +13,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._core._results import RESULTS
+from .._core._compile import filter_jit
 
 
 class _State(eqx.Module):
@@ -70,7 +71,7 @@ class _Problem(eqx.Module):
     inequality: Callable | None
     unravel: _Unravel
 
-    @eqx.filter_jit
+    @filter_jit
     def __call__(self, x):
         # a jit boundary: the loop evaluates the problem in several places (its own vjp, the
         # inner optimiser's line search); behind one jit they share one trace of the user's code
@@ -167,7 +168,7 @@ def _iteration(problem, opt, method, tol, lo, hi, s: _State) -> _State:
     )
 
 
-@eqx.filter_jit
+@filter_jit
 def _run(problem, opt, method, tol, lo, hi, max_steps, limit, s: _State) -> _State:
     """Iterate until done, ``max_steps`` or the iteration count ``limit`` (a traced bound: every
     chunk of a progress-reporting run reuses this one compiled loop)."""

@@ -38,6 +38,7 @@ from .._core._mechanics import equilibrium_residual, rest_momentum
 from .._core._model import AbstractModel
 from .._core._results import AbstractResult, RESULTS, raise_if_failed
 from .._core._validate import _concrete, as_state, check_int, check_model, check_omega
+from .._core._compile import filter_jit
 
 
 class Equilibrium(AbstractResult):
@@ -122,7 +123,7 @@ def _newton(fn, solver, y0, args, max_steps):
     return sol, jnp.linalg.norm(fn(sol.value, args))
 
 
-@eqx.filter_jit
+@filter_jit
 def _solve_omega(model, omega, guess, solver, max_steps):
     sol, resid = _newton(_omega_residual, solver, guess, (model, omega), max_steps)
     q = sol.value
@@ -130,7 +131,7 @@ def _solve_omega(model, omega, guess, solver, max_steps):
     return Equilibrium(q, omega, m, resid, _result(model, sol, resid, q, omega), sol.stats["num_steps"])
 
 
-@eqx.filter_jit
+@filter_jit
 def _solve_momentum(model, m, guess, w0, solver, max_steps):
     if w0 is None:
         # Newton on the amended-potential gradient in q alone (omega slaved to M), whose basins

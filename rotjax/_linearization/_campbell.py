@@ -28,6 +28,7 @@ from ._plan import check_method, plan_batch
 from ._stability import STABILITY_LABELS, code_from_spectrum
 from ._targets import AbstractLinearizationTarget, resolve_target
 from ._tracking import track_modes
+from .._core._compile import filter_jit
 
 
 class CampbellDiagram(AbstractResult):
@@ -130,7 +131,7 @@ class CampbellDiagram(AbstractResult):
 # Batched spectra (shared with compare_linearizations)
 
 
-@eqx.filter_jit
+@filter_jit
 def _batched_spectrum(M, C, G, K, omega, result, plan):
     def one(M, C, G, K, omega, result):
         sp = solve(M, C, G, K, plan, omega=omega, full=False, derivative=False, normalised=False)

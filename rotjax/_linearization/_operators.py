@@ -27,6 +27,7 @@ from .._core._results import AbstractResult, RESULTS
 from .._core._validate import as_state
 from . import _spectrum as spec
 from ._routes import state_matrix
+from .._core._compile import filter_jit
 
 
 class Linearization(AbstractResult):
@@ -204,4 +205,4 @@ def about(model, q, omega, rotation, kind, result=None) -> Linearization:
                          result=finite_result(M, C, G, K, result))
 
 
-about_jit = eqx.filter_jit(about)
+about_jit = filter_jit(about)

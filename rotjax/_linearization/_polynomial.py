@@ -24,13 +24,13 @@ Spatial rates use this along a ray, ``omega = s d`` (``s`` the abscissa on the u
 
 from __future__ import annotations
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from .._core._results import RESULTS
 from ._operators import Linearization, operators
+from .._core._compile import filter_jit
 
 
 def rates_on_a_ray(omegas) -> tuple[np.ndarray, np.ndarray] | None:
@@ -48,7 +48,7 @@ def rates_on_a_ray(omegas) -> tuple[np.ndarray, np.ndarray] | None:
     return d, s
 
 
-@eqx.filter_jit
+@filter_jit
 def _node_operators(model, q, nodes, direction, rotation, kind):
     """``(M, C, G, K)`` about ``q`` at the rates ``nodes`` (times ``direction`` in space), stacked:
     the only compiled program of the polynomial path (the interpolation is host NumPy: a

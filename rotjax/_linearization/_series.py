@@ -29,6 +29,7 @@ from .._core._mechanics import equilibrium_residual
 from .._core._model import AbstractModel
 from .._core._validate import check_model, check_omega, check_rotation
 from ._operators import Linearization, finite_result, operators, undeformed_state
+from .._core._compile import filter_jit
 
 TAYLOR_MODES = ("auto", "jet", "jvp")
 
@@ -136,10 +137,10 @@ def _base(model, direction):
     return q0, residual(q0, zero), jax.jacfwd(residual)(q0, zero)
 
 
-_base_jit = eqx.filter_jit(_base)
+_base_jit = filter_jit(_base)
 
 
-@eqx.filter_jit
+@filter_jit
 def _coefficients(model, order, direction, rotation, taylor):
     q0, _, K0 = _base(model, direction)
     dtype = q0.dtype

@@ -65,7 +65,6 @@ from __future__ import annotations
 
 from typing import Protocol
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 from jax.typing import ArrayLike
@@ -73,6 +72,7 @@ from jax.typing import ArrayLike
 from ._kernel import Spectrum, solve
 from ._plan import METHODS, SpectrumPlan, _is_concrete, check_method, plan_spectrum
 from ._routes import ROUTES
+from .._core._compile import filter_jit
 
 
 
@@ -90,7 +90,7 @@ __all__ = ["METHODS", "ROUTES", "Spectrum", "SpectrumPlan", "eigenvalue_derivati
            "pencil_spectrum", "plan_spectrum", "spectrum"]
 
 
-_solve_jit = eqx.filter_jit(solve)
+_solve_jit = filter_jit(solve)
 
 
 def _as_pencil(M, C, G, K):

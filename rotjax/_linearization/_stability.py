@@ -9,13 +9,13 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 
 from ._kernel import Spectrum, solve
 from ._plan import _is_concrete, check_method, plan_spectrum
 from ._spectrum import _check_pencil
+from .._core._compile import filter_jit
 
 if TYPE_CHECKING:  # annotations only
     from ._operators import Linearization
@@ -51,7 +51,7 @@ def _check(lin, rtol, method) -> None:
         raise ValueError(f"'rtol' must be a non-negative number, got {rtol!r}")
 
 
-@eqx.filter_jit
+@filter_jit
 def _code_jit(M, C, G, K, omega, plan, rtol):
     return code_from_spectrum(solve(M, C, G, K, plan, omega=omega, vectors=False, full=False), rtol)
 

@@ -38,6 +38,7 @@ from .._core._validate import as_state
 from ._operators import Linearization, about, about_jit, operators, undeformed_state
 from ._polynomial import quadratic_about, rates_on_a_ray
 from ._series import LinearizationSeries, check_series_args, series_at, series_coefficients
+from .._core._compile import filter_jit
 
 KINDS = ("point", "exact", "undeformed", "series")
 EQUILIBRIUM_OPTIONS = ("rtol", "atol", "max_steps", "solver")
@@ -105,7 +106,7 @@ class AbstractLinearizationTarget(eqx.Module):
 _CHUNK = 8  # rates per vectorised step of a batched linearisation
 
 
-@eqx.filter_jit
+@filter_jit
 def _batch_about(model, qs, omegas, rotation, kind):
     # lax.map over chunks of a few rates rather than one vmap over all: the Hessian's
     # intermediates of a whole batch do not stay in cache (40 % slower for PlanarChain(64))
@@ -173,13 +174,13 @@ def _equilibrium(model, omega, guess, opts):
     return equilibrium(model, omega=omega, guess=guess, throw=False, **opts)
 
 
-@eqx.filter_jit
+@filter_jit
 def _exact_one(model, omega, guess, opts, rotation):
     eq = _equilibrium(model, omega, guess, opts)
     return about(model, eq.q, eq.omega, rotation, "exact", result=eq.result), eq.residual
 
 
-@eqx.filter_jit
+@filter_jit
 def _exact_continued(model, omegas, guess, opts, rotation):
     """Equilibria along the branch in one scan: Newton from the tangent predictor, then the
     operators at the solution, whose stiffness is also the next predictor's."""
@@ -198,7 +199,7 @@ def _exact_continued(model, omegas, guess, opts, rotation):
     return jax.lax.scan(step, init, omegas)[1]
 
 
-@eqx.filter_jit
+@filter_jit
 def _exact_each(model, omegas, guesses, opts, rotation):
     def one(w, g):
         eq = _equilibrium(model, w, g, opts)
@@ -298,12 +299,12 @@ def _boundary(lin, resid, throw, where, omegas):
 # Series in omega
 
 
-@eqx.filter_jit
+@filter_jit
 def _evaluate_batch(ser, s, order):
     return jax.vmap(lambda x: ser.evaluate(x, order))(s)
 
 
-@eqx.filter_jit
+@filter_jit
 def _series_each(model, omegas, order, rotation, taylor):
     return jax.vmap(lambda w: series_at(model, w, order, rotation, taylor))(omegas)
 

@@ -33,6 +33,7 @@ import jax.scipy.linalg as jsl
 import jax.tree_util as jtu
 
 from .._core._model import AbstractModel
+from .._core._compile import filter_jit
 
 
 # --------------------------------------------------------------------------------------------
@@ -185,7 +186,7 @@ class Field(eqx.Module):
         return jnp.concatenate([p.astype(y.dtype) for p in parts])
 
 
-@eqx.filter_jit
+@filter_jit
 def _evaluate(field, t, y, model):
     # A jit boundary around the field: the solver calls it from several places (stages, error
     # estimate, initial step, Jacobian); behind one jit they share one lowering.

@@ -17,7 +17,6 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import diffrax
-import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
@@ -31,6 +30,7 @@ from ._divergence import DivergenceGuard
 from ._field import Field
 from ._profiles import as_profile
 from ._solution import Solution, assemble
+from .._core._compile import filter_jit
 
 
 class SimulationError(RotjaxError):
@@ -295,7 +295,7 @@ def simulate(
                            error=SimulationError)
 
 
-@eqx.filter_jit
+@filter_jit
 def _solve(field, model, solver, stepsize_controller, adjoint, guard, ts, y0, dt0, max_steps) -> Solution:
     j_ref = div.reference_inertia(field, model, ts[0], y0)
     event = div.event(guard, field, j_ref)

@@ -27,6 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._core._compile import jit
 from .._core._results import RESULTS
 
 _RESULT_DTYPE = np.int16
@@ -89,14 +90,14 @@ def output_spec(fn, names, dtypes):
 
 
 class ChunkFunction:
-    """``fn`` compiled for a batch of ``batch`` points (``jax.jit(jax.vmap(...))``, lowered and
-    compiled ahead of time), with a single-point fallback built only if a chunk raises."""
+    """``fn`` compiled for a batch of ``batch`` points (``jax.jit(jax.vmap(...))`` with rotjax's
+    compile options, lowered and compiled ahead of time), with a single-point fallback built only if a chunk raises."""
 
     def __init__(self, fn, names, dtypes, batch):
         self.names, self.dtypes, self.batch = tuple(names), tuple(np.dtype(d) for d in dtypes), int(batch)
         self._one = point_function(fn, self.names)
         args = [jax.ShapeDtypeStruct((self.batch,), d) for d in self.dtypes]
-        self.compiled = jax.jit(jax.vmap(self._one)).lower(*args).compile()
+        self.compiled = jit(jax.vmap(self._one)).lower(*args).compile()
         self._single = None
 
     def __call__(self, points: dict[str, np.ndarray], spec):
@@ -116,7 +117,7 @@ class ChunkFunction:
 
     def _point_by_point(self, cols, n, spec):
         if self._single is None:
-            self._single = jax.jit(self._one)
+            self._single = jit(self._one)
         data = {k: np.zeros((n, *shape), dtype) for k, (shape, dtype) in spec.items()}
         codes = np.empty(n, _RESULT_DTYPE)
         errors = []

@@ -12,7 +12,6 @@ linearisation about it are known in closed form (:meth:`RotatingString.exact_equ
 
 from __future__ import annotations
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -21,6 +20,7 @@ from .._core._model import AbstractModel, Validity, ValidityWarning
 from .._core._validate import _concrete, check_validity, option, parameter
 from . import _fe
 from .hub import Hub
+from .._core._compile import filter_jit
 
 
 def _sinc(z):
@@ -384,7 +384,7 @@ class RotatingString(AbstractModel):
         return _discrete_transverse_stiffness(self, q)
 
 
-@eqx.filter_jit
+@filter_jit
 def _discrete_transverse_stiffness(model, q):
     x, _, ux = model._stretch(q, model.degree)
     hess = jax.vmap(jax.hessian(model.energy_density))(ux)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 
-import equinox as eqx
 import jax
 import jax.numpy as jnp
 import scipy.linalg as sl
@@ -13,6 +12,7 @@ from .._equilibria import _equilibrium as eqm
 from .._linearization import _linearize as lin
 from ..models import EulerBernoulliBeam, ExactBeam, Hub, InextensibleBeam, NoShearBeam
 from . import scene
+from .._core._compile import filter_jit
 
 EI, EA, GA, RHO = 1.0, 1e4, 1e4, 1.0
 
@@ -78,7 +78,7 @@ def beam_hierarchy(outdir):
     return summary
 
 
-@eqx.filter_jit
+@filter_jit
 def _operators(model, omegas, kind):
     def one(w):
         if kind == "exact":

@@ -1,0 +1,111 @@
+r"""rotjax's compiled programs and the XLA options they are compiled with.
+
+Every compiled entry point of rotjax is an :func:`equinox.filter_jit` made by :func:`filter_jit`
+here, so that all of them are compiled with the same XLA options, :func:`compiler_options`.
+
+On the CPU, XLA compiles elementwise fusions with one of two code generators: the newer "fusion
+emitters" (the default of jaxlib 0.10) and the older elemental emitters
+(``xla_cpu_use_fusion_emitters=False``). rotjax's programs are second derivatives of Lagrangians:
+hundreds of small fusions whose compilation, not their run time, is what a user waits for.
+Measured on the 2-core machine of docs/performance.md, same programs, in one process:
+
+- compile time with the older emitters 10-50 % shorter (the Hessian of an ExactBeam Lagrangian,
+  a mass matrix, a vector field and its Jacobian, a batch of 200 PlanarChain(64) Hessians);
+- run time the same within the machine's noise (0.84-1.10x), and the results bitwise equal.
+
+So rotjax compiles its own programs with the older emitters where the installed jaxlib offers
+them. This is a per-program compile option: it does not change how the user's own ``jax.jit``
+programs are compiled, and under a user's outer ``jax.jit`` the outer program's options apply.
+
+Whether the jaxlib offers the option is found once, by compiling a two-operation probe with it
+(about 20 ms, at rotjax's first compilation, not at import): XLA refuses an unknown option with
+an error, and then rotjax compiles with XLA's defaults. ``ROTJAX_XLA_OPTIONS=default`` (or
+``off``) makes rotjax use XLA's defaults throughout.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from collections.abc import Callable
+from typing import Any
+
+import equinox as eqx
+import jax
+import numpy as np
+
+#: The options rotjax compiles its programs with where the jaxlib accepts them (module docstring).
+QUICK_COMPILE: dict[str, Any] = {"xla_cpu_use_fusion_emitters": False}
+
+_OFF = ("default", "off", "0", "false", "no", "none")
+
+
+@functools.cache
+def compiler_options() -> dict[str, Any] | None:
+    """The XLA compile options of rotjax's programs: :data:`QUICK_COMPILE` if the installed jaxlib
+    accepts them and ``ROTJAX_XLA_OPTIONS`` does not turn them off, else ``None`` (XLA's defaults).
+    Decided once per process."""
+    if os.environ.get("ROTJAX_XLA_OPTIONS", "").strip().lower() in _OFF:
+        return None
+    try:
+        jax.jit(lambda x: 2.0 * x + 1.0, compiler_options=QUICK_COMPILE).lower(np.zeros(2)).compile()
+    except Exception:  # noqa: BLE001 - an option this jaxlib does not know: XLA's defaults
+        return None
+    return dict(QUICK_COMPILE)
+
+
+class _Jit:
+    """:func:`equinox.filter_jit` of ``fun`` in two versions, both built at their first use: with
+    :func:`compiler_options` for top-level calls (so that the probe runs when the first program
+    compiles, after the user has chosen JAX's platform, not at import), and without them inside
+    another trace, where JAX refuses compile options (the outer program's options apply there)."""
+
+    def __init__(self, fun: Callable, kwargs: dict[str, Any]):
+        functools.update_wrapper(self, fun)
+        self._fun = fun
+        self._kwargs = kwargs
+        self._top = None
+        self._nested = None
+
+    def _jitted(self, top: bool) -> Callable:
+        if top:
+            if self._top is None:
+                self._top = eqx.filter_jit(self._fun, compiler_options=compiler_options(), **self._kwargs)
+            return self._top
+        if self._nested is None:
+            self._nested = eqx.filter_jit(self._fun, **self._kwargs)
+        return self._nested
+
+    def __call__(self, *args, **kwargs):
+        if compiler_options() is None or _traced((args, kwargs)):
+            return self._jitted(False)(*args, **kwargs)
+        try:
+            return self._jitted(True)(*args, **kwargs)
+        except ValueError as error:  # called inside a trace with concrete arguments only
+            if not str(error).startswith("`compiler_options` can only be passed to top-level"):
+                raise
+        return self._jitted(False)(*args, **kwargs)
+
+    def lower(self, *args, **kwargs):
+        return self._jitted(True).lower(*args, **kwargs)
+
+    def __get__(self, instance, owner=None):
+        return self if instance is None else functools.partial(self, instance)
+
+
+def _traced(tree) -> bool:
+    return any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(tree))
+
+
+def filter_jit(fun: Callable | None = None, **kwargs) -> Callable:
+    """:func:`equinox.filter_jit` with rotjax's :func:`compiler_options` (also as a decorator
+    with keyword arguments, ``@filter_jit(donate=...)``)."""
+    if fun is None:
+        return functools.partial(filter_jit, **kwargs)
+    return _Jit(fun, kwargs)
+
+
+def jit(fun: Callable, **kwargs) -> Callable:
+    """:func:`jax.jit` with rotjax's :func:`compiler_options` (for programs lowered and compiled
+    ahead of time, like the sweeps' chunk functions)."""
+    return jax.jit(fun, compiler_options=compiler_options(), **kwargs)
