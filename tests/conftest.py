@@ -1,4 +1,6 @@
 import os
+import subprocess
+import sys
 
 import pytest
 
@@ -9,8 +11,25 @@ import pytest
 #   the same XLA programs, compiled about a quarter faster (tests/test_beams.py with nothing cached:
 #   108 s -> 83 s) and run slower, which a suite of many small first calls does not notice. The slow
 #   checks (CI) and every user keep XLA's default level. docs/performance.md has the measurements.
+# - in the default selection, XLA CPU's older elemental emitters for every program, where the
+#   installed jaxlib has the flag (XLA aborts the process on an unknown flag, so a child process
+#   tries it first, once, and the workers inherit the answer): rotjax compiles its own programs
+#   with them anyway (rotjax/_core/_compile.py); this extends it to the tests' own reference
+#   programs and eager operations (tests/test_beams.py + test_core.py: 133 s -> 112 s).
 ONE_THREAD = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
 QUICK_COMPILE = "--xla_backend_optimization_level=0"
+LEGACY_EMITTERS = "--xla_cpu_use_fusion_emitters=false"
+
+
+def _xla_accepts(flag):
+    """Whether XLA starts with ``flag`` (decided once, in the first pytest process; workers inherit)."""
+    known = os.environ.get("ROTJAX_TEST_LEGACY_EMITTERS")
+    if known is None:
+        probe = "import jax.numpy as jnp; jnp.zeros(1).block_until_ready()"
+        env = {**os.environ, "XLA_FLAGS": flag, "JAX_PLATFORMS": "cpu"}
+        done = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, timeout=300)
+        known = os.environ["ROTJAX_TEST_LEGACY_EMITTERS"] = "1" if done.returncode == 0 else "0"
+    return known == "1"
 
 
 def pytest_configure(config):
@@ -21,6 +40,8 @@ def pytest_configure(config):
         flags.append(ONE_THREAD)
     if (config.getoption("markexpr") or "").strip() == "not slow":
         flags.append(QUICK_COMPILE)
+        if _xla_accepts(LEGACY_EMITTERS):
+            flags.append(LEGACY_EMITTERS)
     words = " ".join(flags).split()
     os.environ["XLA_FLAGS"] = " ".join(dict.fromkeys(words))  # read when XLA starts (its first computation)
 
