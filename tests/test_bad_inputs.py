@@ -18,6 +18,9 @@ M = rj.models
 PEND = M.UniversalJointPendulum(Ix=1.0, Iy=0.8, Iz=0.05, d1=0.02, d2=0.02)
 STRING = M.RotatingString(n=4)
 WC = float(STRING.critical_speed)
+# rhoI = 0 (the default): the cross-section angles have no inertia, the mass matrix is singular
+MASSLESS = M.ExactBeam(n=1, degree=1, EA=1e4, GA=1e4)
+Q_MASSLESS = MASSLESS.undeformed() + 0.01
 
 
 def _one(a):
@@ -37,6 +40,14 @@ CASES = [
     ("model-type", lambda: rj.mass_matrix("pendulum", jnp.zeros(2), 1.0), ValueError, r"'model' must be a rotjax model"),
     ("rotation-name", lambda: rj.energy(PEND, jnp.zeros(2), jnp.zeros(2), 1.0, rotation="spinning"), ValueError,
      r"'rotation' must be 'prescribed' or 'free'"),
+    # a finite state whose equations of motion are not (no silent NaN, no misleading hint)
+    ("acceleration-massless", lambda: rj.acceleration(MASSLESS, Q_MASSLESS, 0 * Q_MASSLESS, 1.0), ValueError,
+     r"rotjax.acceleration: the result is not finite at these finite arguments. The mass matrix d2L/dqdot2 of "
+     r"ExactBeam is not positive definite there .*give rhoI > 0"),
+    ("simulate-massless", lambda: rj.simulate(MASSLESS, [0.0, 0.01], Q_MASSLESS, 0 * Q_MASSLESS, omega=1.0,
+                                              solver=diffrax.Tsit5(), max_steps=8), rj.SimulationError,
+     r"The equations of motion are not finite at the initial state \(t = 0\). The mass matrix .* not positive "
+     r"definite there .*\(solver Tsit5, 8 steps, max_steps=8; reached t = 0 of \[0, 0.01\]\)\. Pass"),
     # ---- models ------------------------------------------------------------------------------
     ("param-string", lambda: M.ExactBeam(n=2, EI="1.0"), ValueError,
      r"parameter 'EI' \(bending stiffness \[N m\^2\]\) must be a real number or an array of real numbers, got '1.0' \(str\)"),

@@ -31,6 +31,7 @@ from collections.abc import Callable
 import jax
 import jax.numpy as jnp
 import jax.scipy.linalg as jsl
+import numpy as np
 
 from jax.typing import ArrayLike
 
@@ -79,9 +80,39 @@ def _compiled(fn):
             a["qddot"] = as_state("qddot", a["qddot"], model=a["model"], size=a["model"].n_dof)
         if "omega_dot" in a:
             a["omega_dot"] = jnp.asarray(a["omega_dot"], dtype=q.dtype)
-        return jitted(*bound.args, **bound.kwargs)
+        out = jitted(*bound.args, **bound.kwargs)
+        if not all(np.isfinite(np.asarray(leaf)).all() for leaf in jax.tree_util.tree_leaves(out)):
+            raise ValueError(
+                f"rotjax.{fn.__name__}: the result is not finite at these finite arguments."
+                + mass_matrix_note(a["model"], q, omega)
+            )
+        return out
 
     return wrapper
+
+
+@filter_jit
+def _mass_at_rest(model, q, omega):
+    return jax.hessian(model.lagrangian, argnums=1)(q, jnp.zeros_like(q), omega)
+
+
+def mass_matrix_note(model: AbstractModel, q, omega) -> str:
+    """Why the equations of motion of ``model`` can be non-finite at a finite state ``q``: a mass
+    matrix that is not finite or not positive definite there (a sentence, or ``""``). Eager only."""
+    if omega is None:
+        return ""
+    m = np.asarray(_mass_at_rest(model, q, jnp.asarray(omega, q.dtype)), dtype=np.float64)
+    name = type(model).__name__
+    if not np.isfinite(m).all():
+        return f" The mass matrix d2L/dqdot2 of {name} is not finite there."
+    lam = np.linalg.eigvalsh(0.5 * (m + m.T))
+    if lam[0] > m.shape[0] * np.finfo(q.dtype).eps * max(abs(lam[-1]), np.finfo(q.dtype).tiny):
+        return ""
+    return (
+        f" The mass matrix d2L/dqdot2 of {name} is not positive definite there (eigenvalues from "
+        f"{lam[0]:.3g} to {lam[-1]:.3g}): coordinates without inertia have no accelerations (e.g. "
+        "ExactBeam with rhoI = 0, whose cross-section angles are massless: give rhoI > 0)."
+    )
 
 
 def _zeros_like_q(q):

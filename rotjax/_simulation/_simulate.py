@@ -22,6 +22,7 @@ import numpy as np
 import optimistix as optx
 from jax.typing import ArrayLike
 
+from .._core import _mechanics as mech
 from .._core._model import AbstractModel
 from .._core._results import RESULTS, RotjaxError, raise_if_failed
 from .._core._validate import _concrete, as_state, check_model, check_param, check_rotation
@@ -289,7 +290,7 @@ def simulate(
     def details():
         if bool(sol.result == RESULTS.simulation_diverged):
             return div.details(sol, field, model, divergence)
-        return _failure_details(sol, solver, max_steps)
+        return _failure_details(sol, solver, max_steps, _start_note(field, model, ts[0], y0, q0, omega_fn))
 
     return raise_if_failed(sol.result, throw=throw, where="rotjax.simulate", token=sol, details=details,
                            error=SimulationError)
@@ -321,17 +322,31 @@ def _solve(field, model, solver, stepsize_controller, adjoint, guard, ts, y0, dt
     return assemble(model, field, ts, ys, t_end, y_end, div.outcome(raw, event is not None), stats)
 
 
-def _failure_details(sol: Solution, solver, max_steps: int) -> str:
+@filter_jit
+def _field_at(field, model, t, y):
+    return field(t, y, model)
+
+
+def _start_note(field, model, t0, y0, q0, omega_fn) -> str:
+    """On failure: whether the equations of motion are finite at the initial state (a solver that
+    meets a non-finite field there rejects every step until ``max_steps``)."""
+    if np.isfinite(np.asarray(_field_at(field, model, t0, y0))).all():
+        return ""
+    note = mech.mass_matrix_note(model, q0, omega_fn(t0)) if omega_fn is not None else ""
+    return f"The equations of motion are not finite at the initial state (t = {float(t0):.6g}).{note} "
+
+
+def _failure_details(sol: Solution, solver, max_steps: int, start: str = "") -> str:
     ts = np.asarray(sol.ts)
     steps = int(np.asarray(sol.stats["num_steps"]))
     rejected = int(np.asarray(sol.stats.get("num_rejected_steps", 0)))
     hint = ""
-    if steps and rejected > 0.25 * steps:
+    if steps and rejected > 0.25 * steps and not start:
         hint = (
             f" {rejected} of the steps were rejected: the tolerances may be tighter than the "
             "model's error estimate allows (stiff beams: atol >= 1e-7; see rotjax.simulate)."
         )
-    return (
+    return start + (
         f"(solver {type(solver).__name__}, {steps} steps, max_steps={max_steps}; reached t = "
         f"{float(np.asarray(sol.t_end)):.6g} of [{ts[0]:.6g}, {ts[-1]:.6g}]).{hint} Pass throw=False to get "
         "the partial solution and its status."
