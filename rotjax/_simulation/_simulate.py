@@ -48,11 +48,28 @@ def default_solver(rtol: float | None = None, atol: float | None = None) -> diff
       Newton iteration with these tolerances, since a fixed step cannot be rejected when the
       chord iteration fails.
 
-    **Returns:** the solver.
+    **Returns:** the solver (a :class:`diffrax.Kvaerno5` whose step is one compiled function).
     """
     if rtol is None and atol is None:
-        return diffrax.Kvaerno5()
-    return diffrax.Kvaerno5(root_finder=optx.Newton(rtol=rtol, atol=atol, norm=optx.rms_norm), root_find_max_steps=20)
+        return _Kvaerno5()
+    return _Kvaerno5(root_finder=optx.Newton(rtol=rtol, atol=atol, norm=optx.rms_norm), root_find_max_steps=20)
+
+
+class _Kvaerno5(diffrax.Kvaerno5):
+    """:class:`diffrax.Kvaerno5` with its step behind a ``jit`` boundary. diffrax traces a
+    solver's step four times for one solve (two shape evaluations of the loop body, the loop
+    itself, and once more for the dense output an event needs, here the DivergenceGuard's), and
+    every trace linearises the implicit stages' vector field. Behind the boundary the later three
+    are cache hits: the spin-up of ``ExactBeam(n=2)`` lowers 35-42 % faster with a bitwise-equal
+    solution (docs/performance.md)."""
+
+    def step(self, terms, t0, t1, y0, args, solver_state, made_jump):
+        return _kvaerno5_step(self, terms, t0, t1, y0, args, solver_state, made_jump)
+
+
+@filter_jit
+def _kvaerno5_step(solver, terms, t0, t1, y0, args, solver_state, made_jump):
+    return diffrax.Kvaerno5.step(solver, terms, t0, t1, y0, args, solver_state, made_jump)
 
 
 def default_stepsize_controller(rtol: float, atol: float) -> diffrax.AbstractStepSizeController:
@@ -347,7 +364,7 @@ def _failure_details(sol: Solution, solver, max_steps: int, start: str = "") -> 
             "model's error estimate allows (stiff beams: atol >= 1e-7; see rotjax.simulate)."
         )
     return start + (
-        f"(solver {type(solver).__name__}, {steps} steps, max_steps={max_steps}; reached t = "
+        f"(solver {type(solver).__name__.lstrip('_')}, {steps} steps, max_steps={max_steps}; reached t = "
         f"{float(np.asarray(sol.t_end)):.6g} of [{ts[0]:.6g}, {ts[-1]:.6g}]).{hint} Pass throw=False to get "
         "the partial solution and its status."
     )
