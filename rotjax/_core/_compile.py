@@ -11,7 +11,13 @@ Measured on the 2-core machine of docs/performance.md, same programs, in one pro
 
 - compile time with the older emitters 10-50 % shorter (the Hessian of an ExactBeam Lagrangian,
   a mass matrix, a vector field and its Jacobian, a batch of 200 PlanarChain(64) Hessians);
-- run time the same within the machine's noise (0.84-1.10x), and the results bitwise equal.
+- run time the same within the machine's noise (0.84-1.10x), and each of those programs' results
+  bitwise equal. Where rounding feeds back, the results can differ in the last bits and that
+  difference grow to the size of a solver's tolerance: the spin-up of docs/spinup-benchmark.md
+  (adaptive steps) ends with a tip deflection 2.2e-11 m apart (1e-6 of it) with the two emitters;
+  an optimiser's KKT residual of 2e-7 changes in its fifth digit.
+- ``rotjax scenes`` from an empty cache 277 s -> 214 s, with every number of its summary equal to
+  the solvers' tolerances.
 
 So rotjax compiles its own programs with the older emitters where the installed jaxlib offers
 them. This is a per-program compile option: it does not change how the user's own ``jax.jit``
