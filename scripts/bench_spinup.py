@@ -216,7 +216,12 @@ if spec.get("issue"):
     raise SystemExit
 if spec.get("max_steps"):
     kw["max_steps"] = spec["max_steps"]
-f = jax.jit(lambda m: rj.simulate(m, ts, q0, jnp.zeros_like(q0), throw=False, **kw).q)
+try:  # the XLA options rj.simulate's own top-level program is compiled with (rotjax/_core/_compile.py)
+    from rotjax._core._compile import compiler_options
+    options = compiler_options()
+except ImportError:  # a tree before them
+    options = None
+f = jax.jit(lambda m: rj.simulate(m, ts, q0, jnp.zeros_like(q0), throw=False, **kw).q, compiler_options=options)
 t = time.perf_counter(); low = f.lower(beam); t_lower = time.perf_counter() - t
 t = time.perf_counter(); c = low.compile(); t_compile = time.perf_counter() - t
 jax.block_until_ready(c(beam))
