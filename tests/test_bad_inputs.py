@@ -157,6 +157,8 @@ CASES = [
     ("spectrum-not-a-linearization", lambda: rj.spectrum(3.0), ValueError, r"'lin' must be a rotjax Linearization"),
     ("pencil-shapes", lambda: rj.pencil_spectrum(jnp.eye(2), jnp.zeros((2, 2)), jnp.zeros((3, 3)), jnp.eye(2)), ValueError,
      r"matrix 'G' must have shape \(n, n\)"),
+    ("pencil-nonfinite", lambda: rj.pencil_spectrum(jnp.eye(1), jnp.zeros((1, 1)), jnp.zeros((1, 1)), jnp.array([[jnp.nan]])),
+     ValueError, r"'K' must be finite"),
     ("series-taylor", lambda: rj.series_coefficients(PEND, taylor="fd"), ValueError, r"'taylor' must be one of"),
     ("series-direction", lambda: rj.series_coefficients(M.RigidBodySpringMass(1.0, 2.0, 3.0, 1.0, 1.0)), ValueError,
      r"'direction' \(a 3-vector\) is required"),

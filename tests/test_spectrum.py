@@ -370,6 +370,17 @@ def test_bad_input():
         rj.pencil_spectrum(jnp.eye(2), jnp.zeros((2, 2)), jnp.zeros((3, 3)), jnp.eye(2))
 
 
+@pytest.mark.parametrize("method", ["auto", "symmetric", "gyroscopic", "generic"])
+def test_a_traced_pencil_with_nan_entries_has_nan_frequencies(method):
+    """LAPACK's eigh answers 0 for [[nan]]; no route may pass that on as a frequency (a failed
+    equilibrium inside a design loop gives such a stiffness)."""
+    one, zero = jnp.eye(1), jnp.zeros((1, 1))
+    spec = jax.jit(lambda K: rj.pencil_spectrum(one, zero, zero, K, method=method))(jnp.array([[jnp.nan]]))
+    assert np.isnan(spec.frequencies[0]) and np.isnan(spec.growth_rates[0])
+    ok = jax.jit(lambda K: rj.pencil_spectrum(one, zero, zero, K, method=method))(jnp.array([[4.0]]))
+    np.testing.assert_allclose(ok.frequencies, [2.0], rtol=1e-14)
+
+
 # ----------------------------------------------------------------------------------------------
 # Singular mass matrix (massless coordinates)
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from ._lapack import Sequence
 from ._plan import CONDENSED, SHIFT_INVERT, SpectrumPlan
@@ -153,6 +154,12 @@ def _select_route(fns, chosen, args, token, opts):
     return out
 
 
+def _nan(a):
+    """NaN like ``a`` (both parts of a complex array, so that frequencies are NaN too)."""
+    nan = complex(np.nan, np.nan) if jnp.iscomplexobj(a) else np.nan
+    return jnp.full_like(a, nan)
+
+
 def _physical(lam, x, y, T, P):
     """Back to physical coordinates; the fake (massless) modes become infinite eigenvalues."""
     cd = x.dtype
@@ -238,6 +245,13 @@ def solve(M, C, G, K, plan: SpectrumPlan, krein_tol=None, zero_tol=None, *, omeg
         y = x if same else norm(y if order is None else y[:, order])
     else:
         x = y = None
+    # a pencil with NaN or inf entries has no spectrum (LAPACK's answer for one is arbitrary: the
+    # symmetric route returned 0 for K = [[nan]]): NaN, which Campbell diagrams report as
+    # spectrum_nonfinite and pencil_spectrum refuses for concrete matrices
+    finite = jnp.all(jnp.isfinite(M0)) & jnp.all(jnp.isfinite(C0)) & jnp.all(jnp.isfinite(G0)) & jnp.all(jnp.isfinite(K0))
+    lam = jnp.where(finite, lam, _nan(lam))
+    if fl is not None:
+        fl = (jnp.where(finite, fl[0], _nan(fl[0])),) + tuple(fl[1:])
     if derivative:
         lam = _attach_derivative(lam, x, y, M, C, G, K)
     flam = None

@@ -67,6 +67,7 @@ from typing import Protocol
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax.typing import ArrayLike
 
 from ._kernel import Spectrum, solve
@@ -145,8 +146,13 @@ def pencil_spectrum(M: ArrayLike, C: ArrayLike, G: ArrayLike, K: ArrayLike, *, m
         omega = jnp.asarray(omega, M.dtype)
         if omega.shape not in ((), (3,)):
             raise ValueError(f"'omega' must be a scalar rate or a 3-vector, got shape {omega.shape}")
+    concrete = _is_concrete(M, C, G, K, omega)
+    if concrete:
+        for name, a in (("M", M), ("C", C), ("G", G), ("K", K)):
+            if not np.all(np.isfinite(np.asarray(a))):
+                raise ValueError(f"{name!r} must be finite (no NaN or inf entries): a pencil with them has no spectrum")
     plan = plan_spectrum(M, C, G, K, method=method, omega=omega)
-    if _is_concrete(M, C, G, K, omega):
+    if concrete:
         return _solve_jit(M, C, G, K, plan, krein_tol, zero_tol, omega=omega)
     return solve(M, C, G, K, plan, krein_tol, zero_tol, omega=omega)
 
