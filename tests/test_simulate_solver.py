@@ -15,7 +15,7 @@ import rotjax as rj
 from rotjax._simulation._simulate import default_solver
 
 PEND = rj.models.PlanarPendulum(Ix=1.0, Iy=2.0, Iz=0.5)
-TS = jnp.linspace(0.0, 2.0, 5)
+TS = jnp.linspace(0.0, 2.0, 13)  # a length no other test saves at: the trace count needs an uncached solve
 
 
 def _run(solver, q0=0.3):

@@ -31,6 +31,7 @@ an error, and then rotjax compiles with XLA's defaults. ``ROTJAX_XLA_OPTIONS=def
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 from collections.abc import Callable
@@ -39,6 +40,8 @@ from typing import Any
 import equinox as eqx
 import jax
 import numpy as np
+
+from . import _deferred
 
 #: The options rotjax compiles its programs with where the jaxlib accepts them (module docstring).
 QUICK_COMPILE: dict[str, Any] = {"xla_cpu_use_fusion_emitters": False}
@@ -64,36 +67,51 @@ class _Jit:
     """:func:`equinox.filter_jit` of ``fun`` in two versions, both built at their first use: with
     :func:`compiler_options` for top-level calls (so that the probe runs when the first program
     compiles, after the user has chosen JAX's platform, not at import), and without them inside
-    another trace, where JAX refuses compile options (the outer program's options apply there)."""
+    another trace, where JAX refuses compile options (the outer program's options apply there).
+    Inside a trace there is one version per mode of runtime checks (:mod:`._deferred`): a trace
+    JAX cached with checks that raise is not reused where they must be NaN, nor the reverse."""
 
-    def __init__(self, fun: Callable, kwargs: dict[str, Any]):
+    def __init__(self, fun: Callable, kwargs: dict[str, Any], checks_as_nan: bool = False):
         functools.update_wrapper(self, fun)
         self._fun = fun
         self._kwargs = kwargs
         self._top = None
-        self._nested = None
+        self._nested = {}
+        self._checks_as_nan = checks_as_nan
+
+    def _mode(self):
+        return _deferred.checks_as_nan() if self._checks_as_nan else contextlib.nullcontext()
 
     def _jitted(self, top: bool) -> Callable:
         if top:
             if self._top is None:
                 self._top = eqx.filter_jit(self._fun, compiler_options=compiler_options(), **self._kwargs)
             return self._top
-        if self._nested is None:
-            self._nested = eqx.filter_jit(self._fun, **self._kwargs)
-        return self._nested
+        mode = _deferred.active()
+        if mode not in self._nested:  # a function of its own per mode: JAX keys its cache of traces on it
+            fun = self._fun
+
+            @functools.wraps(fun)
+            def in_mode(*args, **kwargs):
+                return fun(*args, **kwargs)
+
+            self._nested[mode] = eqx.filter_jit(in_mode, **self._kwargs)
+        return self._nested[mode]
 
     def __call__(self, *args, **kwargs):
-        if compiler_options() is None or _traced((args, kwargs)):
+        with self._mode():  # tracing, lowering and compiling
+            if compiler_options() is None or _traced((args, kwargs)):
+                return self._jitted(False)(*args, **kwargs)
+            try:
+                return self._jitted(True)(*args, **kwargs)
+            except ValueError as error:  # called inside a trace with concrete arguments only
+                if not str(error).startswith("`compiler_options` can only be passed to top-level"):
+                    raise
             return self._jitted(False)(*args, **kwargs)
-        try:
-            return self._jitted(True)(*args, **kwargs)
-        except ValueError as error:  # called inside a trace with concrete arguments only
-            if not str(error).startswith("`compiler_options` can only be passed to top-level"):
-                raise
-        return self._jitted(False)(*args, **kwargs)
 
     def lower(self, *args, **kwargs):
-        return self._jitted(True).lower(*args, **kwargs)
+        with self._mode():
+            return self._jitted(True).lower(*args, **kwargs)
 
     def __get__(self, instance, owner=None):
         return self if instance is None else functools.partial(self, instance)
@@ -103,12 +121,14 @@ def _traced(tree) -> bool:
     return any(isinstance(leaf, jax.core.Tracer) for leaf in jax.tree_util.tree_leaves(tree))
 
 
-def filter_jit(fun: Callable | None = None, **kwargs) -> Callable:
+def filter_jit(fun: Callable | None = None, *, checks_as_nan: bool = False, **kwargs) -> Callable:
     """:func:`equinox.filter_jit` with rotjax's :func:`compiler_options` (also as a decorator
-    with keyword arguments, ``@filter_jit(donate=...)``)."""
+    with keyword arguments, ``@filter_jit(donate=...)``). ``checks_as_nan``: a program that
+    reports failures itself, traced, lowered and compiled with runtime checks as NaN
+    (:func:`rotjax._core._deferred.checks_as_nan`: no host callback, so JAX can cache it)."""
     if fun is None:
-        return functools.partial(filter_jit, **kwargs)
-    return _Jit(fun, kwargs)
+        return functools.partial(filter_jit, checks_as_nan=checks_as_nan, **kwargs)
+    return _Jit(fun, kwargs, checks_as_nan)
 
 
 def jit(fun: Callable, **kwargs) -> Callable:

@@ -24,6 +24,8 @@ import equinox as eqx
 import jax
 import numpy as np
 
+from . import _deferred
+
 
 class RotjaxError(RuntimeError):
     """A numerical procedure failed (e.g. "Newton solve did not converge ...")."""
@@ -73,6 +75,8 @@ class RESULTS(diffrax.RESULTS):  # pyright: ignore[reportGeneralTypeIssues]
     converge_stalled = "the differences between resolutions do not decrease: the quantity does not converge with the resolution"
     converge_nonfinite = "the quantity is not finite (NaN or inf) at some resolution"
     choose_no_candidate = "no candidate model meets the tolerance at every speed"
+    # appended (the integer codes of the outcomes above, e.g. in a sweep's store, stay as they were)
+    simulation_bad_times = "the save times 'ts' must be finite and strictly increasing (traced ts, checked in the solve)"
 
 
 def is_successful(result):
@@ -139,11 +143,15 @@ def raise_if_failed(result, *, throw: bool, where: str, token, details: Callable
     entry point, e.g. ``"rotjax.equilibrium"``), the outcome's message and ``details()`` (a
     callable, so the text is only built on failure). For a traced ``result`` (under ``jit``)
     the check is an equinox runtime error attached to ``token`` (any array the caller returns),
-    and the returned token must be used in its place.
+    and the returned token must be used in its place; inside a rotjax program that reports
+    failures itself (:func:`rotjax._core._deferred.checks_as_nan`) a failure makes the token's
+    floating arrays NaN instead (no host callback, so that program can be cached).
     """
     if not throw:
         return token
     if result.is_traced():
+        if _deferred.active():
+            return _deferred.poison(token, ~is_successful(result))
         return result.error_if(token, ~is_successful(result))
     ok = is_successful(result)
     if ok.ndim == 0:

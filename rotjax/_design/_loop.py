@@ -75,6 +75,11 @@ class _Problem(eqx.Module):
     def __call__(self, x):
         # a jit boundary: the loop evaluates the problem in several places (its own vjp, the
         # inner optimiser's line search); behind one jit they share one trace of the user's code
+        return self.evaluate(x)
+
+    def evaluate(self, x):
+        """``(f, h, g)`` at ``x``, the user's functions called as they are (outside the loop
+        their rotjax calls raise on failure)."""
         tree = self.unravel(x)
         f = jnp.asarray(self.objective(tree))
         h = jnp.reshape(jnp.asarray(self.equality(tree)), (-1,)) if self.equality is not None else jnp.zeros(0, x.dtype)
@@ -168,7 +173,10 @@ def _iteration(problem, opt, method, tol, lo, hi, s: _State) -> _State:
     )
 
 
-@filter_jit
+# a rotjax solve that fails in the user's functions (or in their derivatives) gives NaN here, not
+# a host callback, so that this program can enter JAX's persistent cache; the loop stops with
+# design_nonfinite and rj.optimize's boundary evaluates the problem again to name the failure
+@filter_jit(checks_as_nan=True)
 def _run(problem, opt, method, tol, lo, hi, max_steps, limit, s: _State) -> _State:
     """Iterate until done, ``max_steps`` or the iteration count ``limit`` (a traced bound: every
     chunk of a progress-reporting run reuses this one compiled loop)."""

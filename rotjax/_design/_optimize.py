@@ -307,7 +307,7 @@ def optimize(
         state = _with_progress(problem, opt, method, tol, lo, hi, max_steps, chunk, state)
     else:
         state = _run(problem, opt, method, tol, lo, hi, max_steps, jnp.asarray(max_steps, jnp.int32), state)
-    return _finish(state, unravel, throw, max_steps, _is_traced(state.x))
+    return _finish(state, unravel, throw, max_steps, _is_traced(state.x), problem)
 
 
 def _with_progress(problem, opt, method, tol, lo, hi, max_steps, chunk, state):
@@ -331,7 +331,22 @@ def _with_progress(problem, opt, method, tol, lo, hi, max_steps, chunk, state):
     return state
 
 
-def _finish(state: _State, unravel, throw, max_steps, traced) -> DesignResult:
+def _diagnose(problem, x) -> str:
+    """Why the problem is not finite at ``x`` (the iterate at which the loop stopped): inside the
+    compiled loop a failed rotjax solve gives NaN, so the problem is evaluated again here, outside
+    it, where that solve raises with its reason."""
+    try:
+        values = problem.evaluate(x)
+    except Exception as exc:  # noqa: BLE001 - the reason is the point: it is reported, not handled
+        return f" Evaluated at that iterate outside the compiled loop, the problem raises {type(exc).__name__}: {exc}"
+    names = [n for n, v in zip(("the objective", "the equality constraints", "the inequality constraints"), values)
+             if not np.all(np.isfinite(np.asarray(v)))]
+    if names:
+        return f" At that iterate {' and '.join(names)} {'is' if len(names) == 1 else 'are'} not finite."
+    return " At that iterate the values are finite; their gradient is not."
+
+
+def _finish(state: _State, unravel, throw, max_steps, traced, problem) -> DesignResult:
     codes = jnp.where(state.done, state.code, 1)
     result = RESULTS.where(codes == 0, _CODES[0],
                            RESULTS.where(codes == 1, _CODES[1],
@@ -343,17 +358,19 @@ def _finish(state: _State, unravel, throw, max_steps, traced) -> DesignResult:
         multipliers={"equality": state.lam, "inequality": state.nu}, history=hist, result=result,
         num_steps=state.it, num_evaluations=state.evals, rho=state.rho,
     )
-    if throw and not traced and not bool(is_successful(result)) and int(state.it) == 1 and not bool(
-            np.isfinite(float(state.value))):
+    nonfinite = throw and not traced and bool(result == RESULTS.design_nonfinite)
+    if nonfinite and int(state.it) == 1 and not bool(np.isfinite(float(state.value))):
         raise ValueError(f"the objective is not finite at x0 (objective(x0) = {float(state.value)}); rotjax.optimize "
-                         "needs a finite objective and finite constraints at the starting point")
+                         "needs a finite objective and finite constraints at the starting point."
+                         + _diagnose(problem, state.x))
 
     def details():
         if jnp.ndim(out.value) > 0:
             return ""
         return (f"after {int(out.num_steps)} of max_steps={max_steps} iterations: value {float(out.value):.6g}, "
-                f"violation {float(out.violation):.3e}, kkt {float(out.kkt):.3e}, penalty {float(out.rho):.3e}. "
-                "Pass throw=False to get the last iterate and its history.")
+                f"violation {float(out.violation):.3e}, kkt {float(out.kkt):.3e}, penalty {float(out.rho):.3e}."
+                + (_diagnose(problem, state.x) if nonfinite else "") + " Pass throw=False to get the last iterate "
+                "and its history.")
 
     value = raise_if_failed(result, throw=throw, where="rotjax.optimize", token=out.value, details=details)
     return eqx.tree_at(lambda o: o.value, out, value) if value is not out.value else out

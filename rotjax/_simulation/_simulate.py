@@ -313,11 +313,26 @@ def simulate(
                            error=SimulationError)
 
 
-@filter_jit
+# diffrax's checks of ts as NaN, not host callbacks, so that the program can enter JAX's
+# persistent cache (the times are checked below, and before compiling when concrete)
+@filter_jit(checks_as_nan=True)
 def _solve(field, model, solver, stepsize_controller, adjoint, guard, ts, y0, dt0, max_steps) -> Solution:
     j_ref = div.reference_inertia(field, model, ts[0], y0)
     event = div.event(guard, field, j_ref)
-    raw = diffrax.diffeqsolve(
+    raw = _diffeqsolve(field, model, solver, stepsize_controller, adjoint, event, ts, y0, dt0, max_steps)
+    (_, t_end), (ys, y_end) = raw.ts, raw.ys
+    t_end, y_end = t_end[0], y_end[0]
+    ratio = div.inertia_at(field, model, t_end, y_end) / j_ref
+    stats = dict(raw.stats, inertia_ratio=ratio)
+    result = div.outcome(raw, event is not None)
+    # the save times, checked here (concrete ones were checked before compiling; these are traced)
+    times_ok = jnp.all(jnp.isfinite(ts)) & jnp.all(ts[1:] > ts[:-1])
+    result = RESULTS.where(times_ok, result, RESULTS.simulation_bad_times)
+    return assemble(model, field, ts, ys, t_end, y_end, result, stats)
+
+
+def _diffeqsolve(field, model, solver, stepsize_controller, adjoint, event, ts, y0, dt0, max_steps):
+    return diffrax.diffeqsolve(
         diffrax.ODETerm(field),
         solver,
         ts[0],
@@ -332,11 +347,6 @@ def _solve(field, model, solver, stepsize_controller, adjoint, guard, ts, y0, dt
         max_steps=max_steps,
         throw=False,
     )
-    (_, t_end), (ys, y_end) = raw.ts, raw.ys
-    t_end, y_end = t_end[0], y_end[0]
-    ratio = div.inertia_at(field, model, t_end, y_end) / j_ref
-    stats = dict(raw.stats, inertia_ratio=ratio)
-    return assemble(model, field, ts, ys, t_end, y_end, div.outcome(raw, event is not None), stats)
 
 
 @filter_jit
