@@ -140,6 +140,7 @@ INTERNALS = (
     ("Mode tracking", "rotjax._linearization._tracking"),
     ("Host linear algebra on one BLAS thread", "rotjax._core._host"),
     ("Compile options of rotjax's programs", "rotjax._core._compile"),
+    ("Runtime checks as data in rotjax's own programs", "rotjax._core._deferred"),
     ("Locality (Theorem 4.1)", "rotjax._linearization._locality"),
     ("Continuation", "rotjax._continuation._continuation"),
     ("Continuation test functions", "rotjax._continuation._detectors"),

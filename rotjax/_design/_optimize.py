@@ -228,7 +228,11 @@ def optimize(
     - ``progress``: show a tqdm bar (the compiled loop runs in chunks of ``chunk`` iterations,
       default ``max(1, max_steps // 50)``); ignored under ``jit``/``vmap``.
     - ``throw``: raise :class:`~rotjax.RotjaxError` when the run does not converge (under ``jit``:
-      an equinox runtime error); ``False`` returns the result with ``.result`` set.
+      an equinox runtime error); ``False`` returns the result with ``.result`` set. A rotjax
+      solve that fails inside the functions (or their gradients) during the run gives NaN there
+      (the compiled loop holds no host callback, so JAX's persistent cache keeps it): the run
+      stops with ``RESULTS.design_nonfinite``, and the error names the failed solve, found by
+      evaluating the functions again at that iterate.
 
     **Returns:** a :class:`DesignResult` (``.x``, ``.value``, ``.violation``, ``.multipliers``,
     ``.kkt``, ``.history``, ``.result``).
