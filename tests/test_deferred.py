@@ -112,6 +112,12 @@ def test_a_solve_that_fails_inside_optimize_is_named_at_its_boundary():
         rj.optimize(objective, jnp.array([2.0]), lower=1.5, upper=2.5, progress=False)
     r = rj.optimize(objective, jnp.array([2.0]), lower=1.5, upper=2.5, throw=False, progress=False)
     assert r.result == RESULTS.design_nonfinite and int(r.num_steps) == 1
+    # the user's own jitted helper, traced inside the loop, still raises when the user calls it
+    helper = jax.jit(lambda w: rj.natural_frequencies(PEND, w, guess=jnp.array([0.2]), max_steps=1)[0])
+    r = rj.optimize(lambda w: -helper(w[0]), jnp.array([2.0]), lower=1.5, upper=2.5, throw=False, progress=False)
+    assert r.result == RESULTS.design_nonfinite
+    with pytest.raises(Exception, match="Newton solve did not converge"):
+        jax.block_until_ready(helper(2.0))
 
 
 NO_LEAK = textwrap.dedent("""
@@ -133,8 +139,8 @@ NO_LEAK = textwrap.dedent("""
 
 
 def test_a_users_own_jit_keeps_its_raising_checks_after_rotjaxs_programs(tmp_path):
-    """JAX caches traces under a function and its arguments, not under the mode: a trace made
-    inside rotjax's programs (checks as NaN) must not serve a user's program traced later."""
+    """A trace made inside rotjax's programs (checks as NaN) must not serve a user's program
+    traced later (the mode is in the key of JAX's caches)."""
     env = dict(os.environ, ROTJAX_CACHE_DIR="off")
     out = subprocess.run([sys.executable, "-c", NO_LEAK], env=env, check=True, capture_output=True, text=True,
                          cwd=tmp_path).stdout.splitlines()[-1]

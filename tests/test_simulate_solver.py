@@ -33,6 +33,12 @@ def step_traces(monkeypatch):
         return original(self, *args)
 
     monkeypatch.setattr(diffrax.Kvaerno5, "step", counting)
+    # a jitted step of its own, so that no earlier solve's trace of the step (of a model with the
+    # same state shape) is a cache hit here
+    from rotjax._core._compile import filter_jit
+    from rotjax._simulation import _simulate
+
+    monkeypatch.setattr(_simulate, "_kvaerno5_step", filter_jit(lambda *args: diffrax.Kvaerno5.step(*args)))
     return count
 
 

@@ -67,16 +67,14 @@ class _Jit:
     """:func:`equinox.filter_jit` of ``fun`` in two versions, both built at their first use: with
     :func:`compiler_options` for top-level calls (so that the probe runs when the first program
     compiles, after the user has chosen JAX's platform, not at import), and without them inside
-    another trace, where JAX refuses compile options (the outer program's options apply there).
-    Inside a trace there is one version per mode of runtime checks (:mod:`._deferred`): a trace
-    JAX cached with checks that raise is not reused where they must be NaN, nor the reverse."""
+    another trace, where JAX refuses compile options (the outer program's options apply there)."""
 
     def __init__(self, fun: Callable, kwargs: dict[str, Any], checks_as_nan: bool = False):
         functools.update_wrapper(self, fun)
         self._fun = fun
         self._kwargs = kwargs
         self._top = None
-        self._nested = {}
+        self._nested = None
         self._checks_as_nan = checks_as_nan
 
     def _mode(self):
@@ -87,16 +85,9 @@ class _Jit:
             if self._top is None:
                 self._top = eqx.filter_jit(self._fun, compiler_options=compiler_options(), **self._kwargs)
             return self._top
-        mode = _deferred.active()
-        if mode not in self._nested:  # a function of its own per mode: JAX keys its cache of traces on it
-            fun = self._fun
-
-            @functools.wraps(fun)
-            def in_mode(*args, **kwargs):
-                return fun(*args, **kwargs)
-
-            self._nested[mode] = eqx.filter_jit(in_mode, **self._kwargs)
-        return self._nested[mode]
+        if self._nested is None:
+            self._nested = eqx.filter_jit(self._fun, **self._kwargs)
+        return self._nested
 
     def __call__(self, *args, **kwargs):
         with self._mode():  # tracing, lowering and compiling

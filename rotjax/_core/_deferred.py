@@ -16,10 +16,11 @@ entered inside a traced function body, so it only covers what is traced there):
   lineax's check of an implicit derivative's linear solve) does the same (equinox's documented
   ``EQX_ON_ERROR=nan`` behaviour, for this trace only, behind a jit of its own).
 
-JAX caches traces under a function's identity and its arguments, not under this mode, so a
-trace made in one mode must not serve the other: rotjax's own jitted functions keep one version
-per mode (``rotjax/_core/_compile.py``), and the solvers that optimistix jits get a function of
-their own and a named linear solver in this mode (:func:`keyed`, :func:`implicit_adjoint`).
+A trace made in one mode must not serve the other (a user's ``jax.jit`` helper traced inside
+``rj.optimize`` and called by the user afterwards must still raise). The mode is a JAX user
+context (``jax.make_user_context``), which is part of the key of JAX's tracing, lowering and
+compilation caches, and thread-local: every jitted function, the user's, rotjax's and the
+libraries', is traced apart in each mode.
 
 The owner of the program must then turn those NaNs into an outcome and raise at its own
 boundary with the reason: ``rj.simulate`` checks its save times itself and reports a non-finite
@@ -31,24 +32,24 @@ failure. A user's own ``jax.jit`` around rotjax is not affected: there the check
 from __future__ import annotations
 
 import contextlib
-import contextvars
 import functools
 
 import jax
 import jax.numpy as jnp
 
-_ACTIVE = contextvars.ContextVar("rotjax_checks_as_nan", default=False)
+# the mode, in the key of JAX's caches (thread-local); None where this JAX has no user contexts
+_MODE = jax.make_user_context(False) if hasattr(jax, "make_user_context") else None
 
 
 def active() -> bool:
     """Whether a traced failure should become NaN (inside :func:`checks_as_nan`)."""
-    return _ACTIVE.get()
+    return bool(_MODE.value) if _MODE is not None else False
 
 
 def _equinox_errors():
     """equinox's error module, if it routes every traced ``error_if`` through the jitted
-    ``branched_error_if_impl_jit`` (which :func:`checks_as_nan` swaps for a NaN version of its
-    own); else None (then third-party checks stay host callbacks: slower to start, never wrong;
+    ``branched_error_if_impl_jit`` (which :func:`checks_as_nan` wraps); else None (then
+    third-party checks stay host callbacks: slower to start, never wrong;
     ``tests/test_deferred.py`` notices)."""
     try:
         from equinox import _errors
@@ -59,71 +60,37 @@ def _equinox_errors():
     return _errors if ok else None
 
 
+_ORIGINAL = {}
+
+
+def _checks(x, pred, index, msgs, *, on_error="default"):
+    """equinox's jitted check, with ``on_error='nan'`` (``EQX_ON_ERROR=nan``'s behaviour) for a
+    check that did not choose, where this thread is in the mode; as it was elsewhere."""
+    if on_error == "default" and active():
+        on_error = "nan"
+    return _ORIGINAL["jit"](x, pred, index, msgs, on_error=on_error)
+
+
 @functools.cache
-def _nan_checks():
-    """equinox's traced check with ``on_error='nan'`` (``EQX_ON_ERROR=nan``'s behaviour) for a
-    check that did not choose, behind a jit of its own: equinox's jit keys its cache on
-    ``on_error='default'``, so sharing it would hand a trace of this mode to code where checks
-    must raise, or the reverse."""
-    import equinox as eqx
-
+def _install() -> bool:
+    """Route equinox's traced checks through :func:`_checks` (once per process)."""
     errors = _equinox_errors()
-
-    def impl(x, pred, index, msgs, *, on_error="default"):
-        return errors.branched_error_if_impl(x, pred, index, msgs, on_error="nan" if on_error == "default" else on_error)
-
-    return eqx.filter_jit(impl)
+    if errors is None or _MODE is None:
+        return False
+    _ORIGINAL["jit"] = errors.branched_error_if_impl_jit
+    errors.branched_error_if_impl_jit = _checks
+    return True
 
 
 @contextlib.contextmanager
 def checks_as_nan():
-    """Trace the enclosed code with runtime checks as NaN (see the module's docstring)."""
-    token = _ACTIVE.set(True)
-    errors = _equinox_errors()
-    before = errors.branched_error_if_impl_jit if errors is not None else None
-    if errors is not None:
-        errors.branched_error_if_impl_jit = _nan_checks()
-    try:
+    """Trace, lower and compile the enclosed code with runtime checks as NaN (see the module's
+    docstring). Without JAX's user contexts this does nothing: the checks stay callbacks."""
+    if _MODE is None or not _install():
         yield
-    finally:
-        if errors is not None:
-            errors.branched_error_if_impl_jit = before
-        _ACTIVE.reset(token)
-
-
-_KEYED: dict = {}
-
-
-def keyed(fn):
-    """``fn`` outside :func:`checks_as_nan`; inside it, a wrapper of its own (one per ``fn``).
-    Pass a solver's function through this where the solver is jitted by its library
-    (``optimistix.root_find``): JAX caches the solver's trace, and with it the derivative rule's
-    trace (lineax's check of the implicit linear solve), under the function's identity, so
-    without this a trace made where checks raise would be reused where they must be NaN, or
-    the reverse (a user's ``jax.grad`` getting NaN where it should raise)."""
-    if not active():
-        return fn
-    wrapper = _KEYED.get(fn)
-    if wrapper is None:
-        @functools.wraps(fn)
-        def wrapper(*args, **kwargs):
-            return fn(*args, **kwargs)
-
-        _KEYED[fn] = wrapper
-    return wrapper
-
-
-def implicit_adjoint():
-    """optimistix's implicit adjoint; inside :func:`checks_as_nan` with its linear solver named
-    (``lineax.LU()``, the one ``AutoLinearSolver(well_posed=None)`` picks for the square Jacobian
-    of a root find, so the same numbers): lineax checks the implicit linear solve with an
-    ``error_if`` traced when its primitive is evaluated, and JAX caches that trace under the
-    primitive's parameters, of which the solver is one; the default solver's trace stays the
-    one of a check that raises."""
-    import lineax as lx
-    import optimistix as optx
-
-    return optx.ImplicitAdjoint(linear_solver=lx.LU()) if active() else optx.ImplicitAdjoint()
+        return
+    with _MODE(True):
+        yield
 
 
 def poison(token, failed):

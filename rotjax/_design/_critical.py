@@ -76,7 +76,6 @@ from .._equilibria._equilibrium import equilibrium
 from .._linearization._linearize import linearize
 from .._linearization._series import series_coefficients
 from .._core._compile import filter_jit
-from .._core._deferred import implicit_adjoint, keyed
 
 KINDS = ("exact", "undeformed", "series")
 POINTS = ("auto", "fold", "branch_point", "flutter")
@@ -208,8 +207,8 @@ def _solve_exact(model, w0, q0, phi0, bp, kscale, solver, max_steps, atol):
     wscale = jnp.maximum(jnp.abs(w0), 1.0)
     args = (model, jax.lax.stop_gradient(phi0), bp, jax.lax.stop_gradient(kscale), wscale)
     y0 = jnp.concatenate([q0, phi0, jnp.stack([w0, jnp.zeros_like(w0)])])
-    sol = optx.root_find(keyed(_exact_residual), solver, y0, args, max_steps=max_steps, throw=False,
-                         adjoint=implicit_adjoint())
+    sol = optx.root_find(_exact_residual, solver, y0, args, max_steps=max_steps, throw=False,
+                         adjoint=optx.ImplicitAdjoint())
     y = sol.value
     resid = jnp.max(jnp.abs(_exact_residual(y, args)))
     result = _outcome(sol, y, resid)
@@ -226,8 +225,8 @@ def _solve_pencil(stiff, w0, phi0, kscale, solver, max_steps, kind):
     n = phi0.shape[0]
     args = (stiff, jax.lax.stop_gradient(phi0), jax.lax.stop_gradient(kscale))
     y0 = jnp.concatenate([phi0, jnp.reshape(w0, (1,))])
-    sol = optx.root_find(keyed(_pencil_residual), solver, y0, args, max_steps=max_steps, throw=False,
-                         adjoint=implicit_adjoint())
+    sol = optx.root_find(_pencil_residual, solver, y0, args, max_steps=max_steps, throw=False,
+                         adjoint=optx.ImplicitAdjoint())
     y = sol.value
     resid = jnp.max(jnp.abs(_pencil_residual(y, args)))
     phi = y[:n]
@@ -292,8 +291,8 @@ def _solve_flutter(model, w0, q0, nu0, b, kscale, found, solver, max_steps):
     nscale = jnp.maximum(jnp.abs(nu0), 1.0)
     args = (model, jax.lax.stop_gradient(b), jax.lax.stop_gradient(kscale), nscale)
     y0 = jnp.concatenate([q0, jnp.stack([nu0, w0])])
-    sol = optx.root_find(keyed(_flutter_residual), solver, y0, args, max_steps=max_steps, throw=False,
-                         adjoint=implicit_adjoint())
+    sol = optx.root_find(_flutter_residual, solver, y0, args, max_steps=max_steps, throw=False,
+                         adjoint=optx.ImplicitAdjoint())
     y = sol.value
     resid = jnp.max(jnp.abs(_flutter_residual(y, args)))
     result = RESULTS.where(found, _outcome(sol, y, resid), RESULTS.critical_failed)

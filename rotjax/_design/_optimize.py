@@ -50,6 +50,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._core._results import AbstractResult, RESULTS, is_successful, raise_if_failed
+from .._core._deferred import checks_as_nan
 from .._core._validate import _concrete
 from ._loop import _CODES, _Problem, _State, _initial, _ravel, _run
 
@@ -174,7 +175,8 @@ def _check_output(name, fn, x0, *, scalar):
     if not callable(fn):
         raise ValueError(f"{name!r} must be a function of x, got {type(fn).__name__}")
     try:
-        out = jax.eval_shape(fn, x0)
+        with checks_as_nan():  # traced as the compiled loop will trace it: one trace serves both
+            out = jax.eval_shape(fn, x0)
     except Exception as exc:
         raise ValueError(f"{name!r} could not be evaluated on x0 (it must be a JAX-traceable function of x): "
                          f"{type(exc).__name__}: {exc}") from exc
@@ -306,7 +308,8 @@ def optimize(
     tol = float(tol)
     problem = _Problem(objective, equality, inequality, unravel)
     x = jnp.clip(flat0, lo, hi)
-    state = _initial(problem, opt, method, tol, x, lo, hi, max_steps)
+    with checks_as_nan():
+        state = _initial(problem, opt, method, tol, x, lo, hi, max_steps)
     if progress and not _is_traced((x, lo, hi)):
         state = _with_progress(problem, opt, method, tol, lo, hi, max_steps, chunk, state)
     else:

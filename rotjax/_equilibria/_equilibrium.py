@@ -39,7 +39,6 @@ from .._core._model import AbstractModel
 from .._core._results import AbstractResult, RESULTS, raise_if_failed
 from .._core._validate import _concrete, as_state, check_int, check_model, check_omega
 from .._core._compile import filter_jit
-from .._core._deferred import implicit_adjoint, keyed
 
 
 class Equilibrium(AbstractResult):
@@ -120,8 +119,7 @@ def _result(model, sol, resid, y, omega) -> RESULTS:
 def _newton(fn, solver, y0, args, max_steps):
     """Root of ``fn(y, args)`` from ``y0`` (differentiable by the implicit function theorem) and
     the norm of its residual there."""
-    sol = optx.root_find(keyed(fn), solver, y0, args, max_steps=max_steps, throw=False,
-                         adjoint=implicit_adjoint())
+    sol = optx.root_find(fn, solver, y0, args, max_steps=max_steps, throw=False, adjoint=optx.ImplicitAdjoint())
     return sol, jnp.linalg.norm(fn(sol.value, args))
 
 
@@ -138,7 +136,7 @@ def _solve_momentum(model, m, guess, w0, solver, max_steps):
     if w0 is None:
         # Newton on the amended-potential gradient in q alone (omega slaved to M), whose basins
         # are those of the guess's shape; then polish (q, omega) on the full system below.
-        sol0 = optx.root_find(keyed(_reduced_residual), solver, jax.lax.stop_gradient(guess),
+        sol0 = optx.root_find(_reduced_residual, solver, jax.lax.stop_gradient(guess),
                               jax.lax.stop_gradient((model, m)), max_steps=max_steps, throw=False)
         ok = jnp.all(jnp.isfinite(sol0.value))
         guess = jnp.where(ok, sol0.value, guess)
@@ -295,5 +293,5 @@ def amended_potential(model: AbstractModel, q: ArrayLike, momentum: ArrayLike) -
     rtol, atol = _tolerances(q.dtype, None, None)
     w0 = _omega_for_momentum(model, jax.lax.stop_gradient(q), jax.lax.stop_gradient(m), jnp.zeros((), q.dtype))
     w = optx.root_find(fn, optx.Newton(rtol=rtol, atol=atol), w0, (q, m), max_steps=32,
-                       throw=False, adjoint=implicit_adjoint()).value
+                       throw=False, adjoint=optx.ImplicitAdjoint()).value
     return w * m - model.lagrangian(q, jnp.zeros_like(q), w)
