@@ -138,6 +138,7 @@ NO_LEAK = textwrap.dedent("""
 """)
 
 
+@pytest.mark.slow  # a fresh process (12 s); the default run checks a user's jitted helper in-process
 def test_a_users_own_jit_keeps_its_raising_checks_after_rotjaxs_programs(tmp_path):
     """A trace made inside rotjax's programs (checks as NaN) must not serve a user's program
     traced later (the mode is in the key of JAX's caches)."""
