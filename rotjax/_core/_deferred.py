@@ -7,14 +7,15 @@ compilation cache (the callback is a pointer into this process), so every proces
 rotjax's largest programs again (measured: ``rj.simulate``'s solve, 2-10 s, and
 ``rj.optimize``'s loop, 7-24 s, were never in the cache; docs/performance.md).
 
-:func:`checks_as_nan` is the way out for the programs rotjax owns. While it is active (it is
-entered inside a traced function body, so it only covers what is traced there):
+:func:`checks_as_nan` is the way out for the programs rotjax owns. While it is active (rotjax
+enters it around the whole call of such a program: ``filter_jit(checks_as_nan=True)`` in
+``rotjax/_core/_compile.py``, so tracing, lowering and compiling all happen in it):
 
 - a failed outcome of a rotjax entry point called in that body (e.g. ``rj.natural_frequencies``
   inside ``rj.optimize``'s objective) makes its returned arrays NaN instead of raising;
 - equinox's ``error_if`` in third-party code traced there (diffrax's checks of the save times,
   lineax's check of an implicit derivative's linear solve) does the same (equinox's documented
-  ``EQX_ON_ERROR=nan`` behaviour, for this trace only, behind a jit of its own).
+  ``EQX_ON_ERROR=nan`` behaviour, in this mode only).
 
 A trace made in one mode must not serve the other (a user's ``jax.jit`` helper traced inside
 ``rj.optimize`` and called by the user afterwards must still raise). The mode is a JAX user
