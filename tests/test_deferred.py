@@ -32,46 +32,37 @@ def _callbacks(lowered) -> int:
     return lowered.as_text().count("python_cpu_callback")
 
 
-def _simulate_args():
-    from rotjax._simulation import _simulate as S
-
+def _arguments_of(module, name, call):
+    """The compiled program ``module.name`` and the arguments ``call()`` passes it."""
     seen = {}
-    solve = S._solve
+    program = getattr(module, name)
 
     def spy(*args):
         seen["args"] = args
-        return solve(*args)
+        return program(*args)
 
-    S._solve = spy
+    monkeypatch = pytest.MonkeyPatch()
+    monkeypatch.setattr(module, name, spy)
     try:
-        rj.simulate(PEND, TS, jnp.array([0.3]), jnp.array([0.0]), omega=2.0)
+        call()
     finally:
-        S._solve = solve
-    return solve, seen["args"]
+        monkeypatch.undo()
+    return program, seen["args"]
 
 
 def test_the_simulation_and_design_programs_lower_without_host_callbacks():
-    solve, args = _simulate_args()
+    from rotjax._design import _optimize
+    from rotjax._simulation import _simulate
+
+    solve, args = _arguments_of(_simulate, "_solve",
+                                lambda: rj.simulate(PEND, TS, jnp.array([0.3]), jnp.array([0.0]), omega=2.0))
     assert _callbacks(solve.lower(*args)) == 0
     # the check this module exists for: an equinox check in the same kind of program is a callback
     assert _callbacks(jax.jit(lambda x: rj.equilibrium(PEND, omega=x, guess=jnp.array([1.0])).q).lower(2.0)) > 0
-
-    from rotjax._design import _loop, _optimize
-
-    seen = {}
-    run = _loop._run
-
-    def spy(*args):
-        seen["args"] = args
-        return run(*args)
-
-    _optimize._run = spy
-    try:
-        rj.optimize(lambda w: -rj.natural_frequencies(PEND, w[0], guess=jnp.array([1.0]))[0] + (w[0] - 2.0) ** 2,
-                    jnp.array([2.0]), lower=1.5, upper=2.5, max_steps=3, throw=False, progress=False)
-    finally:
-        _optimize._run = run
-    assert _callbacks(run.lower(*seen["args"])) == 0
+    run, args = _arguments_of(_optimize, "_run", lambda: rj.optimize(
+        lambda w: -rj.natural_frequencies(PEND, w[0], guess=jnp.array([1.0]))[0] + (w[0] - 2.0) ** 2,
+        jnp.array([2.0]), lower=1.5, upper=2.5, max_steps=3, throw=False, progress=False))
+    assert _callbacks(run.lower(*args)) == 0
 
 
 def test_inside_the_mode_a_traced_failure_is_nan_and_outside_it_raises():
