@@ -288,7 +288,8 @@ def wide(a, b):
     return {"v": jnp.sin(a + b * jnp.arange(32.0))}   # 32 floats per point: 256 MB for 10^6 points
 
 axes = {"a": np.linspace(0, 1, 1000), "b": np.linspace(0, 1, 1000)}
-rj.sweep(wide, {"a": axes["a"][:2], "b": axes["b"]}, chunk_size=10_000, progress=False)  # warm-up
+# warm-up: the same chunk shape, so that its compile is not counted
+rj.sweep(wide, {"a": axes["a"][:20], "b": axes["b"]}, chunk_size=20_000, progress=False)
 before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 ds = rj.sweep(wide, axes, chunk_size=20_000, store=sys.argv[1], progress=False)
 after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
@@ -307,8 +308,10 @@ def test_a_million_points_in_bounded_memory(tmp_path):
     before, after, n, failed, last = int(out[0]), int(out[1]), int(out[2]), int(out[3]), float(out[4])
     assert n == 10**6 and failed == 0
     assert last == pytest.approx(np.sin(1.0 + 31.0), rel=1e-12)
-    # the results are 256 MB; a chunk is 5 MB: peak memory grew by far less than the results
-    assert (after - before) * 1024 < 64e6, (before, after)
+    # The results are 256 MB; a chunk is 5 MB. Peak memory grows by a constant that does not depend
+    # on the number of points (measured 26-66 MB on this machine, the same at 2.5e5 points as at
+    # 1e6: allocator and thread-pool noise), never by the results: holding them would be >= 256 MB.
+    assert (after - before) * 1024 < 128e6, (before, after)
 
 
 def test_float32_axes_sweep_in_float32():
