@@ -196,15 +196,17 @@ class Space:
         full = self.full(free)
         stride = self.element.stride
         # element dof j of every element is a strided slice (cheaper to differentiate and compile
-        # than a gather with the connectivity table)
-        local = [full[..., j : j + stride * (self.n - 1) + 1 : stride] for j in range(self.element.n_local)]
+        # than a gather with the connectivity table); the element dofs side by side, (..., n, n_local)
+        local = jnp.stack([full[..., j : j + stride * (self.n - 1) + 1 : stride] for j in range(self.element.n_local)],
+                          axis=-1)
         scale = self.element.local_scale(h)
         if scale is not None:
-            local = [u * s for u, s in zip(local, scale)]
+            local = local * jnp.stack([jnp.asarray(s, dtype=free.dtype) for s in scale])
+        # one contraction with the constant table per order: a few primitives whatever the element,
+        # so that every derivative of the energies traces and compiles small
         out = []
         for d in derivs:
-            t = jnp.asarray(tab[d], dtype=free.dtype)  # (len(xi), n_local)
-            vals = sum(u[..., :, None] * t[:, j] for j, u in enumerate(local))  # (..., n, len(xi))
+            vals = local @ np.asarray(tab[d].T, dtype=free.dtype)  # (..., n, len(xi))
             out.append(vals * (2.0 / h) ** d if d else vals)
         return tuple(out)
 
