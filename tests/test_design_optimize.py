@@ -67,6 +67,23 @@ def test_hs71_known_optimum_and_slsqp():
     np.testing.assert_allclose(grad[1:], 0.0, atol=1e-5)  # free coordinates
     assert grad[0] > 0  # x1 held at its lower bound by a positive bound multiplier
     assert nu > 0 and abs(_hs71_ineq(r.x)[0]) < 1e-6  # active inequality
+    np.testing.assert_allclose(r.constraints["equality"], _hs71_eq(r.x), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(r.constraints["inequality"], _hs71_ineq(r.x), rtol=0, atol=1e-12)
+
+
+def test_a_run_stopped_at_max_steps_reports_the_iterate_it_returns():
+    # the loop's last step moves x before the iteration limit stops it; the value, the
+    # violation and the constraints returned must be those of the x returned (they were the
+    # previous iterate's: here a reported violation 0 at an x that violates g by 0.02)
+    f = lambda x: jnp.sum((x - 3.0) ** 2) + jnp.sum(x**4)
+    g = lambda x: x[0] - 0.5
+    for steps in (1, 2, 3, 4):
+        r = rj.optimize(f, jnp.ones(3), inequality=g, max_steps=steps, throw=False, progress=False)
+        assert r.result == rj.RESULTS.design_max_steps
+        assert float(r.value) == float(f(r.x))
+        assert float(r.constraints["inequality"][0]) == float(g(r.x))
+        assert float(r.violation) == max(float(g(r.x)), 0.0)
+        assert r.constraints["equality"].shape == (0,)
 
 
 _OMEGA_REQ = 1.3

@@ -17,7 +17,8 @@ from .._core._compile import filter_jit
 
 
 class _State(eqx.Module):
-    x: jax.Array
+    x: jax.Array  # the next iterate (not evaluated yet unless done)
+    x_eval: jax.Array  # the iterate that value, violation, kkt, h and g belong to
     at_bound: jax.Array
     opt_state: object
     lam: jax.Array
@@ -32,6 +33,8 @@ class _State(eqx.Module):
     value: jax.Array
     violation: jax.Array
     kkt: jax.Array
+    h: jax.Array
+    g: jax.Array
     done: jax.Array
     code: jax.Array  # 0 running/converged, then an index into _CODES
     hist: jax.Array  # (4, max_steps)
@@ -166,10 +169,10 @@ def _iteration(problem, opt, method, tol, lo, hi, s: _State) -> _State:
     moved = ~stop
     hist = s.hist.at[:, s.it].set(jnp.stack([f, viol, kkt, s.rho]).astype(dtype))
     return _State(
-        x=jnp.where(moved, x_new, s.x), at_bound=at_bound, opt_state=new_opt_state, lam=jnp.where(stop, lam_t, lam),
-        nu=jnp.where(stop, nu_t, nu), rho=rho, eps=eps, prev_v=prev_v, f0=f0, it=s.it + 1,
+        x=jnp.where(moved, x_new, s.x), x_eval=s.x, at_bound=at_bound, opt_state=new_opt_state,
+        lam=jnp.where(stop, lam_t, lam), nu=jnp.where(stop, nu_t, nu), rho=rho, eps=eps, prev_v=prev_v, f0=f0, it=s.it + 1,
         inner=jnp.where(outer, 0, s.inner + 1), evals=s.evals + 1 + jnp.where(moved, extra, 0),
-        value=f, violation=viol, kkt=kkt, done=stop, code=code.astype(jnp.int32), hist=hist,
+        value=f, violation=viol, kkt=kkt, h=h, g=g, done=stop, code=code.astype(jnp.int32), hist=hist,
     )
 
 
@@ -201,10 +204,11 @@ def _initial(problem, opt, method, tol, x, lo, hi, max_steps):
     eps = max(tol, math.sqrt(tol)) if method.inner_tol is None else method.inner_tol
     z = jnp.zeros((), dtype)
     return _strong(_State(
-        x=x, at_bound=(x <= lo) | (x >= hi), opt_state=opt.init(x), lam=jnp.zeros(h.shape, dtype), nu=jnp.zeros(g.shape, dtype),
-        rho=jnp.asarray(rho, dtype), eps=jnp.asarray(eps, dtype), prev_v=jnp.asarray(jnp.inf, dtype), f0=z,
+        x=x, x_eval=x, at_bound=(x <= lo) | (x >= hi), opt_state=opt.init(x), lam=jnp.zeros(h.shape, dtype),
+        nu=jnp.zeros(g.shape, dtype), rho=jnp.asarray(rho, dtype), eps=jnp.asarray(eps, dtype), prev_v=jnp.asarray(jnp.inf, dtype), f0=z,
         it=jnp.zeros((), jnp.int32), inner=jnp.zeros((), jnp.int32), evals=jnp.zeros((), jnp.int32), value=z,
-        violation=z, kkt=z, done=jnp.zeros((), bool), code=jnp.zeros((), jnp.int32),
+        violation=z, kkt=z, h=jnp.zeros(h.shape, dtype), g=jnp.zeros(g.shape, dtype), done=jnp.zeros((), bool),
+        code=jnp.zeros((), jnp.int32),
         hist=jnp.full((4, max_steps), jnp.nan, dtype),
     ))
 

@@ -109,8 +109,11 @@ class DesignResult(AbstractResult):
 
     **Fields:**
 
-    - ``x``: the optimum (a pytree like ``x0``).
+    - ``x``: the optimum (a pytree like ``x0``); if the loop stopped without converging, the last
+      iterate it evaluated, so that every field below belongs to this ``x``.
     - ``value``: the objective there.
+    - ``constraints``: ``{'equality': (m,), 'inequality': (p,)}``, the constraint values ``h(x)``
+      and ``g(x)`` there (feasible: ``h = 0``, ``g <= 0``; empty arrays for a constraint not given).
     - ``violation``: the largest constraint violation (``max(|h|, g+)``).
     - ``kkt``: the first-order optimality residual (stationarity of the Lagrangian projected on
       the box, and complementarity).
@@ -126,6 +129,7 @@ class DesignResult(AbstractResult):
 
     x: object
     value: jax.Array
+    constraints: dict
     violation: jax.Array
     kkt: jax.Array
     multipliers: dict
@@ -361,7 +365,8 @@ def _finish(state: _State, unravel, throw, max_steps, traced, problem) -> Design
                                                        RESULTS.where(codes == 3, _CODES[3], _CODES[4]))))
     hist = {name: state.hist[i] for i, name in enumerate(("value", "violation", "kkt", "rho"))}
     out = DesignResult(
-        x=unravel(state.x), value=state.value, violation=state.violation, kkt=state.kkt,
+        x=unravel(state.x_eval), value=state.value, constraints={"equality": state.h, "inequality": state.g},
+        violation=state.violation, kkt=state.kkt,
         multipliers={"equality": state.lam, "inequality": state.nu}, history=hist, result=result,
         num_steps=state.it, num_evaluations=state.evals, rho=state.rho,
     )
@@ -369,14 +374,14 @@ def _finish(state: _State, unravel, throw, max_steps, traced, problem) -> Design
     if nonfinite and int(state.it) == 1 and not bool(np.isfinite(float(state.value))):
         raise ValueError(f"the objective is not finite at x0 (objective(x0) = {float(state.value)}); rotjax.optimize "
                          "needs a finite objective and finite constraints at the starting point."
-                         + _diagnose(problem, state.x))
+                         + _diagnose(problem, state.x_eval))
 
     def details():
         if jnp.ndim(out.value) > 0:
             return ""
         return (f"after {int(out.num_steps)} of max_steps={max_steps} iterations: value {float(out.value):.6g}, "
                 f"violation {float(out.violation):.3e}, kkt {float(out.kkt):.3e}, penalty {float(out.rho):.3e}."
-                + (_diagnose(problem, state.x) if nonfinite else "") + " Pass throw=False to get the last iterate "
+                + (_diagnose(problem, state.x_eval) if nonfinite else "") + " Pass throw=False to get the last iterate "
                 "and its history.")
 
     value = raise_if_failed(result, throw=throw, where="rotjax.optimize", token=out.value, details=details)

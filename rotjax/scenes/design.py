@@ -96,7 +96,6 @@ def design_campbell_clearance(outdir):
     in-plane frequencies stay at least 10 % away from the 1P-4P lines over the operating range
     omega in [1.75, 1.925] (smooth minimum over 5 rates; t in [0.45, 3]: the thinnest uniform blade
     has its first mode inside the 1P band at the top of the range)."""
-    import jax
     import jax.numpy as jnp
     import matplotlib.pyplot as plt
 
@@ -113,8 +112,9 @@ def design_campbell_clearance(outdir):
     res = rj.optimize(lambda t: _tapered(base, t).mass(), start, inequality=clearance, lower=0.45, upper=3.0,
                       max_steps=200, progress=False)
     best = _tapered(base, res.x)
-    # under jit: evaluated eagerly, the margin compiles one program per primitive (~390 compilations)
-    margin = float(jax.jit(lambda t: delta - clearance(t))(res.x))
+    # the constraint's value at the optimum, from the loop (a jax.jit of our own around the margin
+    # would hold rotjax's checks as host callbacks: compiled again in every process, 3-5 s)
+    margin = float(delta - res.constraints["inequality"][0])
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     _profile(axes[0], [start, res.x], ["start (uniform)", "minimal mass"])
     axes[0].set_title("minimal mass, modes 1-2 clear of 1P-4P")
