@@ -258,6 +258,12 @@ def rule(k: int, n: int, length):
     return xi, points(n, length, xi), weights(n, length, wq)
 
 
+def rule_weights(k: int, n: int, length):
+    """The weights ``(n, k)`` of :func:`rule` alone (its points are not computed: a model's
+    energies are traced under every derivative, and unused values are traced too)."""
+    return weights(n, length, gauss_legendre(k)[1])
+
+
 def midpoints(n: int, length):
     """Element midpoints ``(n,)``: the abscissae a per-element section value stands for."""
     length = jnp.asarray(length)
@@ -282,4 +288,4 @@ def second_difference(n):
 
 
 __all__ = ["Hermite", "Lagrange", "Space", "centreline_points", "gauss_legendre", "midpoints", "points", "rule",
-           "second_difference", "weights"]
+           "rule_weights", "second_difference", "weights"]

@@ -143,7 +143,7 @@ class ExactBeam(AbstractContinuum):
         return jnp.stack([x + v1, v2], axis=-1), va
 
     def _mass_weights(self):
-        return _fe.rule(self.degree + 1, self.n, self.length)[2]
+        return _fe.rule_weights(self.degree + 1, self.n, self.length)
 
     def strains(self, q: jax.Array, xi: np.ndarray | None = None) -> tuple[jax.Array, ...]:
         r"""The strains ``(eps1, eps2, Gamma)`` at the reference points ``xi`` of every element.
@@ -173,7 +173,7 @@ class ExactBeam(AbstractContinuum):
         return tuple(map(self._at_strain_points, (self.EA, self.GA, self.EI)))
 
     def _strain_weights(self):
-        return _fe.rule(self._n_elastic(), self.n, self.length)[2]
+        return _fe.rule_weights(self._n_elastic(), self.n, self.length)
 
     def _positions(self, q, xi):
         u1, u2, _ = self.split(q)
@@ -234,7 +234,7 @@ class _HermiteBeam(AbstractContinuum):
         return jnp.stack([x + v1, v2], axis=-1), jnp.arctan2(d2, 1.0 + d1)
 
     def _mass_weights(self):
-        return _fe.rule(_MASS_POINTS, self.n, self.length)[2]
+        return _fe.rule_weights(_MASS_POINTS, self.n, self.length)
 
     @abc.abstractmethod
     def strains(self, q: jax.Array, xi: np.ndarray | None = None) -> tuple[jax.Array, ...]:
@@ -252,7 +252,7 @@ class _HermiteBeam(AbstractContinuum):
         return tuple(map(self._at_strain_points, (self.EA, self.EI)))
 
     def _strain_weights(self):
-        return _fe.rule(_ELASTIC_POINTS, self.n, self.length)[2]
+        return _fe.rule_weights(_ELASTIC_POINTS, self.n, self.length)
 
     def _positions(self, q, xi):
         s1, s2 = self._spaces()

@@ -50,12 +50,12 @@ class _OneField(AbstractContinuum):
         return _fe.centreline_points(self.n, self.length, xi, *((u, None) if self.axis == 0 else (None, u)))
 
     def _mass_points(self, q):
-        xi, _, _ = _fe.rule(self.degree + 1, self.n, self.length)
+        xi, _ = _fe.gauss_legendre(self.degree + 1)
         r = self._positions(q, xi)
         return r, jnp.zeros(r.shape[:-1], r.dtype)  # alpha = 0: cross sections turn with the hub
 
     def _mass_weights(self):
-        return _fe.rule(self.degree + 1, self.n, self.length)[2]
+        return _fe.rule_weights(self.degree + 1, self.n, self.length)
 
     def strains(self, q: jax.Array) -> tuple[jax.Array]:
         """The one strain (``u_x``) at the Gauss points of every element.

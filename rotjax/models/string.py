@@ -191,7 +191,7 @@ class RotatingString(AbstractModel):
         return Hub().kinetic_energy(r, rdot, self.rhoA * w, omega) - self.elastic_energy(q)
 
     def dissipation(self, q: jax.Array, qdot: jax.Array) -> jax.Array:
-        _, _, w = _fe.rule(self.degree + 1, self.n, self.length.astype(qdot.dtype))
+        w = _fe.rule_weights(self.degree + 1, self.n, self.length.astype(qdot.dtype))
         _, rate = jax.jvp(self._strain, (q,), (qdot,))
         return 0.5 * self.damping * jnp.sum(w.reshape(-1) * self.k * rate**2)
 
