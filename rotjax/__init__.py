@@ -8,6 +8,10 @@ restart, the second run of a script) does not compile them again. The cache live
 ``$ROTJAX_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/rotjax/jax`` (``~/.cache/rotjax/jax``);
 ``ROTJAX_CACHE_DIR=off`` disables it. A cache directory the user gave JAX itself
 (``JAX_COMPILATION_CACHE_DIR`` or ``jax.config``) is left alone.
+
+Beside it, in ``rotjax-traces/``, rotjax keeps its traced programs (``jax.export``), so that a
+second process does not trace and lower them either (``ROTJAX_TRACE_CACHE=off`` disables this;
+what is kept, and when it is reused: :mod:`rotjax._core._traces`).
 """
 
 import os as _os
@@ -15,6 +19,8 @@ import os as _os
 import jax as _jax
 
 _jax.config.update("jax_enable_x64", True)
+
+from ._core import _traces  # noqa: E402
 
 
 def _enable_compilation_cache() -> None:
@@ -31,6 +37,7 @@ def _enable_compilation_cache() -> None:
     except OSError:  # read-only home and the like: run without a cache
         return
     _jax.config.update("jax_compilation_cache_dir", choice)
+    _traces.set_directory(choice)
     _jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.05)
     _jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 

@@ -16,6 +16,10 @@ import pytest
 #   tries it first, once, and the workers inherit the answer): rotjax compiles its own programs
 #   with them anyway (rotjax/_core/_compile.py); this extends it to the tests' own reference
 #   programs and eager operations (tests/test_beams.py + test_core.py: 133 s -> 112 s).
+# rotjax keeps traced programs between processes (rotjax/_core/_traces.py); the suite runs with that
+# off, so that the tests that count traces and compilations count them (tests/test_traces.py turns it
+# on; ROTJAX_TRACE_CACHE=on runs the whole suite through the kept programs)
+os.environ.setdefault("ROTJAX_TRACE_CACHE", "off")
 ONE_THREAD = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
 QUICK_COMPILE = "--xla_backend_optimization_level=0"
 LEGACY_EMITTERS = "--xla_cpu_use_fusion_emitters=false"

@@ -28,7 +28,8 @@ import jax.scipy.linalg as jsl
 import numpy as np
 
 from .._core import _mechanics as mech
-from .._core._compile import jit
+from .._core import _traces
+from .._core._compile import compiler_options, jit
 from .._core._model import AbstractModel
 from .._linearization import _linearize as lin
 from .._linearization._routh import free_linearization
@@ -266,28 +267,41 @@ _KERNELS: dict = {}  # key -> the jitted function (its output: one flat vector)
 _LAYOUTS: dict = {}  # key -> how to unpack that vector (recorded while tracing)
 
 
+def _flat(out):
+    """``out`` (a pytree of arrays) as one flat vector (one device-to-host transfer per call), and
+    its layout: the tree with each array's index in place of it, and the arrays' shapes, dtypes
+    and sizes (plain data: it is kept with the program between processes, see _compiled)."""
+    leaves, treedef = jax.tree_util.tree_flatten(out)
+    shape = jax.tree_util.tree_unflatten(treedef, list(range(len(leaves))))
+    specs = tuple((tuple(x.shape), np.dtype(x.dtype).str, int(np.prod(x.shape))) for x in leaves)
+    dtype = jnp.result_type(*[x.dtype for x in leaves if jnp.issubdtype(x.dtype, jnp.inexact)])
+    return jnp.concatenate([jnp.ravel(x).astype(dtype) for x in leaves]), (shape, specs)
+
+
 def _packed(fn: Callable, layout: list) -> Callable:
-    """``fn`` returning its outputs as one flat vector (one device-to-host transfer per call);
-    the output's tree structure, shapes and dtypes are recorded in ``layout`` when traced."""
+    """``fn`` returning its outputs as one flat vector; their layout is recorded in ``layout``
+    when traced."""
 
     def wrapped(*args):
-        out = fn(*args)
-        leaves, treedef = jax.tree_util.tree_flatten(out)
-        layout[:] = [treedef, [(tuple(x.shape), np.dtype(x.dtype), int(np.prod(x.shape))) for x in leaves]]
-        dtype = jnp.result_type(*[x.dtype for x in leaves if jnp.issubdtype(x.dtype, jnp.inexact)])
-        return jnp.concatenate([jnp.ravel(x).astype(dtype) for x in leaves])
+        vec, layout[:] = _flat(fn(*args))
+        return vec
 
     return wrapped
 
 
-def _unpack(vec: np.ndarray, layout: list):
-    treedef, specs = layout
+def _kernel(fn, skeleton, static, dyn, *args):
+    """``fn`` on the problem ``skeleton + dyn``: the flat vector and its layout (a static output)."""
+    return _flat(fn(eqx.combine(dyn, skeleton), *args, *static))
+
+
+def _unpack(vec: np.ndarray, layout):
+    shape, specs = layout
     leaves, i = [], 0
-    for shape, dtype, size in specs:
-        x = vec[i : i + size].reshape(shape)
-        leaves.append(x if x.dtype == dtype else x.astype(dtype))
+    for shp, dtype, size in specs:
+        x = vec[i : i + size].reshape(shp)
+        leaves.append(x if x.dtype == np.dtype(dtype) else x.astype(dtype))
         i += size
-    return jax.tree_util.tree_unflatten(treedef, leaves)
+    return jax.tree_util.tree_map(lambda k: leaves[k], shape)
 
 
 def _compiled(name: str, fn: Callable, problem: Problem, *static) -> Callable:
@@ -309,7 +323,33 @@ def _compiled(name: str, fn: Callable, problem: Problem, *static) -> Callable:
             _KERNELS[key], _LAYOUTS[key] = compiled, layout
     else:
         layout = _LAYOUTS[key]
-    return lambda *args: _unpack(np.asarray(compiled(dyn, *args)), layout)
+
+    dyn_arrays = [x for x in jax.tree_util.tree_leaves(dyn) if eqx.is_array(x)]
+    programs: dict = {}
+
+    def run(*args):
+        # a program kept between processes (rotjax/_core/_traces.py) where the static part can be
+        # described, found once per kind of arguments (the host loop calls this hundreds of
+        # times); else the one traced here
+        # Python scalars as (weakly typed) arrays, as jax.jit takes them: one program for both
+        # values of a flag
+        args = tuple(jnp.asarray(a) if type(a) in (bool, int, float) else a for a in args)
+        leaves, treedef = jax.tree_util.tree_flatten(args)
+        arrays = [x for x in leaves if eqx.is_array(x)]
+        try:
+            sig = (treedef, tuple(x for x in leaves if not eqx.is_array(x)),
+                   tuple((x.shape, x.dtype, getattr(x, "weak_type", False)) for x in arrays))
+            kept = programs.get(sig, programs)
+        except TypeError:
+            sig, kept = None, None
+        if kept is programs:
+            kept = programs[sig] = _traces.program(_kernel, (fn, skeleton, static, dyn) + args, {}, compiler_options())
+        if kept is not None:
+            vec, kept_layout = kept(dyn_arrays + arrays)
+            return _unpack(np.asarray(vec), kept_layout)
+        return _unpack(np.asarray(compiled(dyn, *args)), layout)
+
+    return run
 
 
 def point_kernel(problem: Problem, detectors: tuple, rtol: float, atol: float, max_steps: int) -> Callable:

@@ -41,7 +41,7 @@ import equinox as eqx
 import jax
 import numpy as np
 
-from . import _deferred
+from . import _deferred, _traces
 
 #: The options rotjax compiles its programs with where the jaxlib accepts them (module docstring).
 QUICK_COMPILE: dict[str, Any] = {"xla_cpu_use_fusion_emitters": False}
@@ -94,7 +94,10 @@ class _Jit:
             if compiler_options() is None or _traced((args, kwargs)):
                 return self._jitted(False)(*args, **kwargs)
             try:
-                return self._jitted(True)(*args, **kwargs)
+                if self._kwargs:  # donation and the like: not kept between processes
+                    return self._jitted(True)(*args, **kwargs)
+                return _traces.call(self._fun, args, kwargs, compiler_options(),
+                                    lambda: self._jitted(True)(*args, **kwargs))
             except ValueError as error:  # called inside a trace with concrete arguments only
                 if not str(error).startswith("`compiler_options` can only be passed to top-level"):
                     raise
