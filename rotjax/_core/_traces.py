@@ -29,6 +29,11 @@ SHA-256 of:
   mode for runtime checks (:mod:`rotjax._core._deferred`), and the environment variables that
   JAX, XLA and equinox read (``JAX_*``, ``XLA_*``, ``EQX_*``).
 
+What the key cannot see: code changed while a process runs (a monkeypatched rotjax function or
+model method), and a dependency installed from a working copy whose version number did not move.
+Work like that with ``ROTJAX_TRACE_CACHE=off``. Kept programs are never deleted; a new version
+writes new ones beside them (delete the folder to reclaim the space).
+
 A program that cannot be exported (it holds a host callback, whose address lives in one process:
 a runtime check under ``jit``) is traced the usual way, and its key is remembered as such, on disk
 too. Calls inside a trace (``jit``, ``vmap``, ``grad`` of the user's) never use this cache.
