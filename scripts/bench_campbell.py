@@ -105,7 +105,8 @@ def bench_campbell(n, N, repeat, with_first=True):
         "  linearisation, exact (continued Newton + Hessians, one scan)":
             lambda: rj.AboutEquilibrium().linearize_batch(chain, omegas, "prescribed", True).K,
         "  spectrum kernel (symmetric route, modes, stability)": lambda: cb.spectra(lins, "auto")[0].eigenvalues,
-        "  mode tracking (MAC + Hungarian, host)": lambda: track_modes(modes, lam),
+        "  mode tracking, 8 of the modes (MAC + assignment, host)": lambda: track_modes(modes, lam, n_modes=8),
+        "  mode tracking, every mode (not what campbell does)": lambda: track_modes(modes, lam),
     }
     for f in calls.values():  # compile everything first
         block(f())

@@ -82,6 +82,69 @@ def test_assignment_is_scipys():
     assert 100 <= shortcut < 400  # both paths were taken
 
 
+def _crossing_spectra(m, N, seed, complex_modes):
+    """``m`` fixed orthonormal shapes whose frequencies ``a_j + b_j s`` cross many times over ``N``
+    steps, listed at each step by ascending frequency (as a spectrum kernel sorts them), with
+    random phases when ``complex_modes``. The truth: mode ``j`` of step 0 sits wherever its shape
+    went, ``perm[i, j] = position of the shape at step i``."""
+    rng = np.random.default_rng(seed)
+    Q, _ = np.linalg.qr(rng.normal(size=(m, m)))
+    s = np.linspace(0.0, 1.0, N)
+    f = 10.0 + 3.0 * rng.random(m)[None, :] + 4.0 * rng.normal(size=m)[None, :] * s[:, None]
+    order = np.argsort(f, axis=1)
+    modes = Q[:, order].transpose(1, 0, 2)
+    if complex_modes:
+        modes = modes * np.exp(2j * np.pi * rng.random((N, 1, m)))
+    lam = 1j * np.take_along_axis(f, order, axis=1)
+    truth = np.argsort(order, axis=1)  # position of shape j at step i
+    return modes, lam, truth[:, order[0]]
+
+
+def _tracked_step_by_step(modes, lam, k, weight=0.05):
+    """The assignment written plainly: every step's (k, m) cost, SciPy's Hungarian algorithm."""
+    from scipy.optimize import linear_sum_assignment
+
+    from rotjax._linearization._tracking import assignment_cost
+
+    N = lam.shape[0]
+    perm = np.zeros((N, k), dtype=int)
+    perm[0] = np.arange(k)
+    scale = np.max(np.abs(lam))
+    for i in range(1, N):
+        lp = lam[i - 1, perm[i - 1]]
+        pred = lp if i == 1 else 2 * lp - lam[i - 2, perm[i - 2]]
+        cost = assignment_cost(modes[i - 1][:, perm[i - 1]], pred, modes[i], lam[i], weight=weight, scale=scale)
+        rows, cols = linear_sum_assignment(cost)
+        perm[i, rows] = cols
+    return perm
+
+
+@pytest.mark.parametrize("complex_modes", [False, True])
+def test_track_modes_follows_shapes_through_many_crossings(complex_modes):
+    """Shapes fixed, frequencies crossing (dozens of reorderings): rj.track_modes' batched checks
+    and step-by-step fallback give the true positions, for all modes and for the first k only,
+    and equal the plain step-by-step assignment; a shape rotating slowly into another (veering)
+    is followed as the plain assignment follows it."""
+    modes, lam, truth = _crossing_spectra(10, 200, 4, complex_modes)
+    assert (np.diff(truth, axis=0) != 0).any(axis=1).sum() > 16  # more reordering steps than batched checks
+    np.testing.assert_array_equal(rj.track_modes(modes, lam), truth)
+    np.testing.assert_array_equal(rj.track_modes(modes, lam, n_modes=3), truth[:, :3])
+    np.testing.assert_array_equal(rj.track_modes(modes, lam, n_modes=3), _tracked_step_by_step(modes, lam, 3))
+    # veering: modes 0 and 1 (of the ordering at each step) exchange their shapes continuously
+    th = np.linspace(0.0, np.pi / 2, 200)
+    c, s_ = np.cos(th), np.sin(th)
+    rot = np.tile(np.eye(10), (200, 1, 1))
+    rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1] = c, -s_, s_, c
+    veer = modes @ rot
+    for k in (None, 2, 4):
+        np.testing.assert_array_equal(rj.track_modes(veer, lam, n_modes=k),
+                                      _tracked_step_by_step(veer, lam, 10 if k is None else k))
+    with pytest.raises(ValueError, match="n_modes"):
+        rj.track_modes(modes, lam, n_modes=11)
+    with pytest.raises(ValueError, match="n_modes"):
+        rj.track_modes(modes, lam, n_modes=2.5)
+
+
 def test_uj_pendulum_campbell_trivial_branch():
     """Exact kind along the branch from q = 0 (trivial: q stays 0, also past the pitchforks):
     frequencies are the roots of (51) without damping, lambda^2 = (-b +- sqrt(b^2 - 4c))/2,

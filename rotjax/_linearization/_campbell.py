@@ -281,7 +281,8 @@ def campbell(
       (``'exact'``, ``'undeformed'``, ``'series'`` with ``order``, ``'point'``) with ``guess``
       (``(n,)``, ``(N, n)`` or a function of omega) and the ``equilibrium_options``.
     - ``n_modes``: how many modes to follow (the lowest at ``omegas[0]``; larger values are
-      clamped to the number of modes; ``None``: all).
+      clamped to the number of modes; ``None``: all). Only these are tracked: at each rate they
+      are matched against every mode of the next (:func:`rotjax.track_modes` with ``n_modes``).
     - ``rotation``: ``'prescribed'`` or ``'free'``; ``method``: spectrum route
       (:func:`rotjax.spectrum`), planned once for the whole batch.
     - ``track``: follow modes by shape (MAC); ``False`` sorts by frequency at each omega.
@@ -325,8 +326,7 @@ def campbell(
     lam = np.asarray(sp.eigenvalues)
     N = lam.shape[0]
     modes_all = np.asarray(sp.modes)
-    perm = track_modes(modes_all, lam) if track else np.tile(np.arange(m), (N, 1))
-    perm = perm[:, :n_modes]
+    perm = track_modes(modes_all, lam, n_modes=n_modes) if track else np.tile(np.arange(n_modes), (N, 1))
     rows = np.arange(N)[:, None]
     lam_t = lam[rows, perm]
     modes = normalise_columns(np.take_along_axis(modes_all, perm[:, None, :], axis=2))

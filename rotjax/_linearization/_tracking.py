@@ -12,6 +12,8 @@ continuously, frequencies do not cross), never sorted.
 
 from __future__ import annotations
 
+import operator
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -44,17 +46,69 @@ def assign(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     exchanging shapes, ties) call SciPy, whose import alone is a third of a second."""
     k, m = cost.shape
     cols = np.argmin(cost, axis=1)
-    if np.all(np.isfinite(cost)) and np.unique(cols).size == k:
-        two = np.partition(cost, 1, axis=1)[:, :2] if m > 1 else None
-        if two is None or np.all(two[:, 0] < two[:, 1]):
+    if len(set(cols.tolist())) == k and np.isfinite(cost).all():
+        if m == 1:
             return np.arange(k), cols
+        rows = np.arange(k)
+        best = cost[rows, cols]
+        rest = cost.copy()
+        rest[rows, cols] = np.inf
+        if (rest.min(axis=1) > best).all():  # each row's smallest entry is its only smallest
+            return rows, cols
     from scipy.optimize import linear_sum_assignment
 
     return linear_sum_assignment(cost)
 
 
+_GUESSES = 16  # batched checks per call (each one after a step where modes changed places)
+
+
+def _predicted(lam, perm, i):
+    """The followed modes' eigenvalues at step ``i`` extrapolated from steps ``i - 1`` and ``i - 2``."""
+    lp = lam[i - 1, perm[i - 1]]
+    with np.errstate(invalid="ignore"):
+        return lp if i == 1 else 2 * lp - lam[i - 2, perm[i - 2]]
+
+
+def _costs(a, b, power_a, power_b, pred, lam_b, real, weight, scale):
+    """:func:`assignment_cost` of finite eigenvalues for a stack of steps: ``a`` ``(L, m, k)``,
+    ``b`` ``(L, m, m)``, the columns' squared norms, ``pred`` ``(L, k)``, ``lam_b`` ``(L, m)``."""
+    prod = np.matmul(np.swapaxes(a, 1, 2) if real else np.swapaxes(a, 1, 2).conj(), b)
+    num = prod * prod if real else np.abs(prod) ** 2
+    den = power_a[:, :, None] * power_b[:, None, :]
+    dist = np.abs(pred[:, :, None] - lam_b[:, None, :]) / scale
+    return 1 - num / np.where(den > 0, den, 1) + weight * dist
+
+
+def _steps_kept(modes, lam, perm, start, finite, power, real, weight, scale) -> int:
+    """How many steps from ``start`` on keep every followed mode at its index of step ``start - 1``
+    with the assignment's shortcut (:func:`assign`: unique row minima), checked for all of them at
+    once; the steps up to the first that does not are exactly what the step-by-step loop gives."""
+    N = lam.shape[0]
+    p = perm[start - 1]
+    lp = lam[start - 1:N - 1][:, p]
+    with np.errstate(invalid="ignore"):  # as _predicted, step by step
+        older = 2 * lp[1:] - lam[start - 1:N - 2][:, p]
+        first = lp[0] if start == 1 else 2 * lp[0] - lam[start - 2, perm[start - 2]]
+    pred = np.concatenate([first[None], older])
+    ok = finite[start:] & finite[start - 1:N - 1] & (finite[max(start - 2, 0):N - 2] if start > 1
+                                                    else np.concatenate([[True], finite[:N - 2]]))
+    if not ok[0]:
+        return 0
+    cost = _costs(modes[start - 1:N - 1][:, :, p], modes[start:], power[start - 1:N - 1][:, p], power[start:],
+                  pred, lam[start:], real, weight, scale)
+    rows = np.arange(p.size)
+    best = cost[:, rows, p]
+    rest = cost.copy()
+    rest[:, rows, p] = np.inf
+    with np.errstate(invalid="ignore"):
+        good = ok & (rest.min(axis=2) > best).all(axis=1) & np.isfinite(cost).all(axis=(1, 2))
+    return int(np.argmin(good)) if not good.all() else good.size
+
+
 @one_blas_thread
-def track_modes(modes: ArrayLike, eigenvalues: ArrayLike, *, weight: float = 0.05) -> np.ndarray:
+def track_modes(modes: ArrayLike, eigenvalues: ArrayLike, *, weight: float = 0.05,
+                n_modes: int | None = None) -> np.ndarray:
     """Permutations following modes from step to step by their shapes (MAC, with a penalty on
     the eigenvalue's distance from its linear extrapolation), solved as an assignment problem.
 
@@ -63,9 +117,14 @@ def track_modes(modes: ArrayLike, eigenvalues: ArrayLike, *, weight: float = 0.0
     - ``modes``: ``(N, m, m)`` mode shapes at each of ``N`` steps (columns).
     - ``eigenvalues``: ``(N, m)`` their eigenvalues.
     - ``weight``: the weight of the eigenvalue distance in the cost (0: shapes only).
+    - ``n_modes``: follow only the first ``n_modes`` modes of step 0 (``None``: all ``m``). Each
+      step then matches those ``k`` modes against all ``m`` of the next spectrum (a ``(k, m)``
+      assignment, ``k m^2`` work per step instead of ``m^3``); the untracked modes do not compete
+      for a place, so where a followed mode exchanges shapes with an unfollowed one the two
+      choices can differ.
 
-    **Returns:** ``perm`` ``(N, m)`` integers: ``perm[i, j]`` is the index, in the spectrum at
-    step ``i``, of the mode that was ``j`` at step 0.
+    **Returns:** ``perm`` ``(N, k)`` integers (``k = m`` unless ``n_modes``): ``perm[i, j]`` is the
+    index, in the spectrum at step ``i``, of the mode that was ``j`` at step 0.
 
     **Example:** two modes whose frequencies cross between the steps: sorted by frequency they
     swap places, tracked by shape they do not:
@@ -81,16 +140,38 @@ def track_modes(modes: ArrayLike, eigenvalues: ArrayLike, *, weight: float = 0.0
     modes = np.asarray(modes)
     lam = np.asarray(eigenvalues)
     N, m = lam.shape
-    perm = np.zeros((N, m), dtype=int)
-    perm[0] = np.arange(m)
+    try:
+        k = m if n_modes is None else operator.index(n_modes)
+    except TypeError:
+        k = None
+    if k is None or not 1 <= k <= m:
+        raise ValueError(f"rotjax.track_modes: n_modes must be None or an integer from 1 to the number of "
+                         f"modes ({m}); got {n_modes!r}")
+    perm = np.zeros((N, k), dtype=int)
+    perm[0] = np.arange(k)
     scale = _scale(lam)
-    for i in range(1, N):
-        lp = lam[i - 1, perm[i - 1]]
-        with np.errstate(invalid="ignore"):
-            pred = lp if i == 1 else 2 * lp - lam[i - 2, perm[i - 2]]
-        cost = assignment_cost(modes[i - 1][:, perm[i - 1]], pred, modes[i], lam[i], weight=weight, scale=scale)
+    finite = np.isfinite(lam).all(axis=1)
+    power = np.sum(np.abs(modes) ** 2, axis=1)  # (N, m): the columns' squared norms, once
+    real = not np.iscomplexobj(modes)
+    i, guesses = 1, 0
+    while i < N:
+        if guesses < _GUESSES:  # most steps keep every followed mode in its place: check them at once
+            kept = _steps_kept(modes, lam, perm, i, finite, power, real, weight, scale)
+            perm[i:i + kept] = perm[i - 1]
+            i += kept
+            guesses += 1
+            if i == N:
+                break
+        p1 = perm[i - 1]
+        pred = _predicted(lam, perm, i)
+        if finite[i] and finite[i - 1] and (i == 1 or finite[i - 2]):
+            cost = _costs(modes[i - 1][:, p1][None], modes[i][None], power[i - 1, p1][None], power[i][None],
+                          pred[None], lam[i][None], real, weight, scale)[0]
+        else:
+            cost = assignment_cost(modes[i - 1][:, p1], pred, modes[i], lam[i], weight=weight, scale=scale)
         rows, cols = assign(cost)
         perm[i, rows] = cols
+        i += 1
     return perm
 
 
