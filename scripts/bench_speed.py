@@ -268,13 +268,21 @@ def row_chain(args, table):
     sizes = [4, 64] if args.quick else [4, 16, 64]
     sym_sizes = [4] if args.quick else [4, 8]
     res = {n: [] for n in sizes}
+    warm = {n: [] for n in sizes}
     sym = {n: [] for n in sym_sizes}
+    caches = tempfile.TemporaryDirectory()
+    for n in sizes:  # fill a private cache per size (the warm runs: a second process, as a user's)
+        if run([sys.executable, "-c", CHAIN_CHILD, str(n), "200"], pythonpath=ROOT,
+               cache=os.path.join(caches.name, str(n)))[4]:
+            raise RuntimeError(f"chain child failed at N = {n}")
     for _ in range(args.runs):
         for n in sizes:
-            wall, cpu, so, se, rc = run([sys.executable, "-c", CHAIN_CHILD, str(n), "200"], pythonpath=ROOT)
-            if rc:
-                raise RuntimeError(se[-2000:])
-            res[n].append(dict(result_line(so), wall=wall, cpu=cpu))
+            for cache, out in (("off", res), (os.path.join(caches.name, str(n)), warm)):
+                wall, cpu, so, se, rc = run([sys.executable, "-c", CHAIN_CHILD, str(n), "200"], pythonpath=ROOT,
+                                            cache=cache)
+                if rc:
+                    raise RuntimeError(se[-2000:])
+                out[n].append(dict(result_line(so), wall=wall, cpu=cpu))
         for n in sym_sizes:
             if sym[n]:  # one SymPy run: the baseline is 10-100 times slower, its spread does not matter
                 continue
@@ -290,12 +298,14 @@ def row_chain(args, table):
     base = ", ".join(f"N = {n}: {s(min(r['wall'] for r in sym[n]), 1)} ({min(r['cpu'] for r in sym[n]):.1f} s cpu)"
                      for n in sym_sizes)
     for n in sizes:
-        rs = res[n]
-        wall = min(r["wall"] for r in rs)
-        detail = (f"{s(wall)} whole process ({min(r['cpu'] for r in rs):.2f} s cpu; import {s(min(r['import'] for r in rs))}, first call "
-                  f"{s(min(r['first'] for r in rs))}, second {s(min(r['second'] for r in rs), 3)})")
-        table.add(f"PlanarChain({n}) Lagrangian -> all frequencies at 200 rates, fresh process",
-                  f"SymPy {base}", detail, "<= 2.5 s including import", met(wall <= 2.5))
+        for label, rs in (("cache off", res[n]), ("warm persistent cache", warm[n])):
+            wall = min(r["wall"] for r in rs)
+            detail = (f"{s(wall)} whole process ({min(r['cpu'] for r in rs):.2f} s cpu; import "
+                      f"{s(min(r['import'] for r in rs))}, first call {s(min(r['first'] for r in rs))}, second "
+                      f"{s(min(r['second'] for r in rs), 3)})")
+            table.add(f"PlanarChain({n}) Lagrangian -> all frequencies at 200 rates, fresh process, {label}",
+                      f"SymPy {base}", detail, "<= 2.5 s including import", met(wall <= 2.5))
+    caches.cleanup()
     if agree:
         table.note("chain: largest difference of the frequencies rotjax vs SymPy, relative to the largest: "
                    + ", ".join(f"N = {n}: {e:.1e}" for n, e in agree.items()))

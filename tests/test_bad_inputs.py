@@ -10,6 +10,7 @@ import math
 import diffrax
 import jax.numpy as jnp
 import numpy as np
+import optimistix as optx
 import pytest
 
 import rotjax as rj
@@ -107,6 +108,15 @@ CASES = [
      r"pass exactly one of 'omega' \(prescribed rotation\) or 'momentum'"),
     ("equilibrium-max-steps", lambda: rj.equilibrium(PEND, omega=1.0, guess=[0.0, 0.0], max_steps=0), ValueError,
      r"'max_steps' must be an integer >= 1, got 0"),
+    ("equilibrium-rtol", lambda: rj.equilibrium(PEND, omega=1.0, guess=[0.0, 0.0], rtol=-1e-8), ValueError,
+     r"parameter 'rtol' must be positive \(> 0\), got -1e-08"),
+    ("equilibrium-atol-nonfinite", lambda: rj.equilibrium(PEND, omega=1.0, guess=[0.0, 0.0], atol=float("nan")),
+     ValueError, r"parameter 'atol' must be finite"),
+    ("equilibrium-tolerances-and-solver", lambda: rj.equilibrium(PEND, omega=1.0, guess=[0.0, 0.0], rtol=1e-8,
+                                                                 solver=optx.Newton(rtol=1e-6, atol=1e-6)),
+     ValueError, r"'rtol'/'atol' configure the default Newton solver; with 'solver' given"),
+    ("equilibrium-solver", lambda: rj.equilibrium(PEND, omega=1.0, guess=[0.0, 0.0], solver="newton"), ValueError,
+     r"'solver' must be an optimistix root finder, got str"),
     ("equilibrium-throw", lambda: rj.equilibrium(PEND, omega=1.0, guess=[0.0, 0.0], throw="no"), ValueError,
      r"'throw' must be True or False"),
     ("equilibrium-guess", lambda: rj.equilibrium(PEND, omega=1.0, guess=["a", "b"]), ValueError,

@@ -37,7 +37,7 @@ from jax.typing import ArrayLike
 from .._core._mechanics import equilibrium_residual, rest_momentum
 from .._core._model import AbstractModel
 from .._core._results import AbstractResult, RESULTS, raise_if_failed
-from .._core._validate import _concrete, as_state, check_int, check_model, check_omega
+from .._core._validate import _concrete, as_state, check_int, check_model, check_omega, check_param
 from .._core._compile import filter_jit
 
 
@@ -188,10 +188,11 @@ def equilibrium(
       computed in the model's floating dtype).
     - `omega_guess` (momentum only): initial ``omega``; by default the rate at which the shape
       found from `guess` has momentum ``M``.
-    - `rtol`, `atol`: Newton tolerances (default ``eps**0.625`` of the dtype: 1.6e-10 in
-      float64, 4.7e-5 in float32).
+    - `rtol`, `atol`: tolerances of the default Newton solver, positive (default ``eps**0.625``
+      of the dtype: 1.6e-10 in float64, 4.7e-5 in float32). Changing them does not recompile.
     - `max_steps`: the most Newton iterations (an integer >= 1).
-    - `solver`: any optimistix root finder (default ``optimistix.Newton(rtol, atol)``).
+    - `solver`: any optimistix root finder (default ``optimistix.Newton(rtol, atol)``); it carries
+      its own tolerances (passing `rtol`/`atol` as well is an error).
     - `throw`: if the solve fails, raise :class:`rotjax.RotjaxError` (under ``jit``: an equinox
       runtime error); ``False`` returns the :class:`rotjax.Equilibrium` with its `result` set.
 
@@ -228,9 +229,17 @@ def equilibrium(
         raise ValueError(f"'throw' must be True or False, got {throw!r}")
     guess = as_state("guess", guess, model=model, size=model.n_dof)
     dtype = guess.dtype
-    rtol, atol = _tolerances(dtype, rtol, atol)
     if solver is None:
-        solver = optx.Newton(rtol=rtol, atol=atol)
+        check_param("rtol", rtol, rule="positive", shape=(), optional=True)
+        check_param("atol", atol, rule="positive", shape=(), optional=True)
+        rtol, atol = _tolerances(dtype, rtol, atol)
+        # arrays, not Python floats: another tolerance then reuses the compiled solve
+        solver = optx.Newton(rtol=jnp.asarray(rtol, dtype), atol=jnp.asarray(atol, dtype))
+    elif rtol is not None or atol is not None:
+        raise ValueError("'rtol'/'atol' configure the default Newton solver; with 'solver' given, put "
+                         "the tolerances in it (e.g. optimistix.Newton(rtol=..., atol=...))")
+    elif not isinstance(solver, optx.AbstractRootFinder):
+        raise ValueError(f"'solver' must be an optimistix root finder, got {type(solver).__name__}")
     if omega is not None:
         check_omega(model, omega, where="rotjax.equilibrium")
         omega = jnp.asarray(omega, dtype=dtype)

@@ -229,7 +229,9 @@ class AboutEquilibrium(AbstractLinearizationTarget):
     kind: ClassVar[str] = "exact"
 
     def _options(self) -> dict:
-        opts = {"max_steps": self.max_steps, "rtol": self.rtol, "atol": self.atol}
+        # tolerances as arrays: another value reuses the compiled program (a Python float is static)
+        tol = {k: None if v is None else jnp.asarray(v, float) for k, v in (("rtol", self.rtol), ("atol", self.atol))}
+        opts = {"max_steps": self.max_steps, **tol}
         if self.solver is not None:
             opts["solver"] = self.solver
         return opts
@@ -239,6 +241,9 @@ class AboutEquilibrium(AbstractLinearizationTarget):
             v = getattr(self, name)
             if v is not None and not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise ValueError(f"{name!r} must be a positive number (or None: the default), got {v!r}")
+        if self.solver is not None and (self.rtol is not None or self.atol is not None):
+            raise ValueError("'rtol'/'atol' configure the default Newton solver; with 'solver' given, put "
+                             "the tolerances in it (e.g. optimistix.Newton(rtol=..., atol=...))")
         if isinstance(self.max_steps, bool) or not isinstance(self.max_steps, (int, np.integer)) or self.max_steps < 1:
             raise ValueError(f"'max_steps' must be a positive integer, got {self.max_steps!r}")
         guess = self.guess
