@@ -71,7 +71,7 @@ from jax.typing import ArrayLike
 from .._core._mechanics import equilibrium_residual
 from .._core._model import AbstractModel
 from .._core._results import AbstractResult, RESULTS, is_successful, raise_if_failed
-from .._core._validate import _concrete, as_state, check_model
+from .._core._validate import _concrete, as_state, check_model, check_param
 from .._equilibria._equilibrium import equilibrium
 from .._linearization._linearize import linearize
 from .._linearization._series import series_coefficients
@@ -395,9 +395,15 @@ def critical_speed(
         v = _concrete(mode)
         if v is not None and not np.any(v != 0):
             raise ValueError("'mode' must be a non-zero vector")
+    check_param("rtol", rtol, rule="positive", shape=(), optional=True)
+    check_param("atol", atol, rule="positive", shape=(), optional=True)
+    if solver is not None and (rtol is not None or atol is not None):
+        raise ValueError("'rtol'/'atol' configure the default Newton solver; with 'solver' given, put "
+                         "the tolerances in it (e.g. optimistix.Newton(rtol=..., atol=...))")
     small = float(jnp.finfo(dtype).eps) ** 0.625
-    rtol = small if rtol is None else rtol
-    atol = small if atol is None else atol
+    # arrays, not Python floats: another tolerance reuses the compiled solve
+    rtol = jnp.asarray(small if rtol is None else rtol, dtype)
+    atol = jnp.asarray(small if atol is None else atol, dtype)
     if solver is None:
         solver = optx.Newton(rtol=rtol, atol=atol)
     if kind == "exact" and point == "flutter":

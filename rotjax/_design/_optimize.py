@@ -314,6 +314,7 @@ def optimize(
     x = jnp.clip(flat0, lo, hi)
     with checks_as_nan():
         state = _initial(problem, opt, method, tol, x, lo, hi, max_steps)
+    tol = jnp.asarray(tol, state.x.dtype)  # data in the loop: another tol reuses the compiled one
     if progress and not _is_traced((x, lo, hi)):
         state = _with_progress(problem, opt, method, tol, lo, hi, max_steps, chunk, state)
     else:

@@ -74,6 +74,7 @@ from ._kernel import Spectrum, solve
 from ._plan import METHODS, SpectrumPlan, _is_concrete, check_method, plan_spectrum
 from ._routes import ROUTES
 from .._core._compile import filter_jit
+from .._core._validate import check_param
 
 
 
@@ -151,6 +152,10 @@ def pencil_spectrum(M: ArrayLike, C: ArrayLike, G: ArrayLike, K: ArrayLike, *, m
         for name, a in (("M", M), ("C", C), ("G", G), ("K", K)):
             if not np.all(np.isfinite(np.asarray(a))):
                 raise ValueError(f"{name!r} must be finite (no NaN or inf entries): a pencil with them has no spectrum")
+    for name, tol in (("krein_tol", krein_tol), ("zero_tol", zero_tol)):
+        check_param(name, tol, rule="nonnegative", shape=(), optional=True)
+    # arrays, not Python floats: another tolerance reuses the compiled kernel
+    krein_tol, zero_tol = (None if t is None else jnp.asarray(t, M.dtype) for t in (krein_tol, zero_tol))
     plan = plan_spectrum(M, C, G, K, method=method, omega=omega)
     if concrete:
         return _solve_jit(M, C, G, K, plan, krein_tol, zero_tol, omega=omega)

@@ -7,6 +7,7 @@ gyroscopic stabilisation or a neutral direction, which linear analysis cannot de
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import jax
@@ -47,7 +48,7 @@ def code_from_spectrum(sp: Spectrum, rtol: float = 1e-7) -> jax.Array:
 def _check(lin, rtol, method) -> None:
     _check_pencil(lin)
     check_method(method)
-    if not (isinstance(rtol, (int, float)) and rtol >= 0):
+    if not (isinstance(rtol, (int, float)) and not isinstance(rtol, bool) and math.isfinite(rtol) and rtol >= 0):
         raise ValueError(f"'rtol' must be a non-negative number, got {rtol!r}")
 
 
@@ -87,7 +88,7 @@ def stability_code(lin: Linearization, *, rtol: float = 1e-7, method: str = "aut
     omega = getattr(lin, "omega", None)
     plan = plan_spectrum(lin.M, lin.C, lin.G, lin.K, method=method, omega=omega)
     if _is_concrete(lin.M, lin.C, lin.G, lin.K, omega):
-        return _code_jit(lin.M, lin.C, lin.G, lin.K, omega, plan, rtol)
+        return _code_jit(lin.M, lin.C, lin.G, lin.K, omega, plan, jnp.asarray(rtol, float))  # data: no recompile
     return code_from_spectrum(solve(lin.M, lin.C, lin.G, lin.K, plan, omega=omega, vectors=False, full=False), rtol)
 
 
