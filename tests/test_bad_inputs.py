@@ -116,7 +116,8 @@ CASES = [
                                                                  solver=optx.Newton(rtol=1e-6, atol=1e-6)),
      ValueError, r"'rtol'/'atol' configure the default Newton solver; with 'solver' given"),
     ("equilibrium-solver", lambda: rj.equilibrium(PEND, omega=1.0, guess=[0.0, 0.0], solver="newton"), ValueError,
-     r"'solver' must be an optimistix root finder, got str"),
+     r"'solver' must be an optimistix root finder, least-squares solver or minimiser \(what optimistix.root_find "
+     r"takes\), got str"),
     ("critical-speed-rtol", lambda: rj.critical_speed(PEND, 1.0, kind="undeformed", rtol=0.0), ValueError,
      r"parameter 'rtol' must be positive \(> 0\), got 0.0"),
     ("critical-speed-tolerances-and-solver", lambda: rj.critical_speed(PEND, 1.0, atol=1e-9,

@@ -195,6 +195,18 @@ def test_tolerances_are_data_not_recompiled():
     assert errors[2] < 1e-14 and errors[0] > errors[2]
 
 
+def test_any_solver_optimistix_root_find_takes():
+    """A least-squares solver (Levenberg-Marquardt) and a minimiser (BFGS) are accepted as well as
+    root finders, and find the bead's leaning equilibrium cos(theta) = g / (R w^2)."""
+    import optimistix as optx
+
+    bead = BeadOnHoop(m=1.0, R=1.0, g=1.0)
+    for solver in (optx.Newton(rtol=1e-12, atol=1e-12), optx.LevenbergMarquardt(rtol=1e-12, atol=1e-12),
+                   optx.BFGS(rtol=1e-12, atol=1e-12)):
+        eq = rj.equilibrium(bead, omega=1.7, guess=jnp.array([1.0]), solver=solver, max_steps=256)
+        np.testing.assert_allclose(np.cos(float(eq.q[0])), 1 / 1.7**2, rtol=1e-8)
+
+
 def test_bad_input_is_valueerror():
     with pytest.raises(ValueError, match="exactly one"):
         rj.equilibrium(PEND, guess=jnp.zeros(2))

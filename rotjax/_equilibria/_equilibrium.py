@@ -191,7 +191,8 @@ def equilibrium(
     - `rtol`, `atol`: tolerances of the default Newton solver, positive (default ``eps**0.625``
       of the dtype: 1.6e-10 in float64, 4.7e-5 in float32). Changing them does not recompile.
     - `max_steps`: the most Newton iterations (an integer >= 1).
-    - `solver`: any optimistix root finder (default ``optimistix.Newton(rtol, atol)``); it carries
+    - `solver`: any optimistix root finder, least-squares solver or minimiser (default
+      ``optimistix.Newton(rtol, atol)``); it carries
       its own tolerances (passing `rtol`/`atol` as well is an error).
     - `throw`: if the solve fails, raise :class:`rotjax.RotjaxError` (under ``jit``: an equinox
       runtime error); ``False`` returns the :class:`rotjax.Equilibrium` with its `result` set.
@@ -238,8 +239,9 @@ def equilibrium(
     elif rtol is not None or atol is not None:
         raise ValueError("'rtol'/'atol' configure the default Newton solver; with 'solver' given, put "
                          "the tolerances in it (e.g. optimistix.Newton(rtol=..., atol=...))")
-    elif not isinstance(solver, optx.AbstractRootFinder):
-        raise ValueError(f"'solver' must be an optimistix root finder, got {type(solver).__name__}")
+    elif not isinstance(solver, (optx.AbstractRootFinder, optx.AbstractLeastSquaresSolver, optx.AbstractMinimiser)):
+        raise ValueError("'solver' must be an optimistix root finder, least-squares solver or minimiser (what "
+                         f"optimistix.root_find takes), got {type(solver).__name__}")
     if omega is not None:
         check_omega(model, omega, where="rotjax.equilibrium")
         omega = jnp.asarray(omega, dtype=dtype)
