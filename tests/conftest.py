@@ -1,3 +1,4 @@
+import gc
 import os
 import subprocess
 import sys
@@ -51,3 +52,26 @@ def pytest_configure(config):
 
 
 import jax  # noqa: E402,F401  (rotjax itself turns on float64: tests/test_strength_setup.py checks it)
+
+
+# Python's cyclic garbage collector in a test process: every full collection walks every object
+# the process holds, and a worker holds more with each file (JAX's traces and compiled programs,
+# the test modules). At the end of collection and after each file, collect once and then freeze
+# what is left (gc.freeze: still freed by reference counting, never walked again), so that later
+# collections walk only what the next file makes. Six files, two workers, nothing cached, two
+# interleaved rounds: 95-106 s -> 83-87 s. ROTJAX_TEST_GC_FREEZE=0 turns it off (e.g. to look
+# for a reference cycle that a frozen object keeps).
+def _freeze_garbage_collector():
+    if os.environ.get("ROTJAX_TEST_GC_FREEZE", "1") != "0":
+        gc.collect()
+        gc.freeze()
+
+
+def pytest_collection_finish(session):
+    _freeze_garbage_collector()
+
+
+@pytest.hookimpl(trylast=True)  # after the fixtures of the file's last test are torn down
+def pytest_runtest_teardown(item, nextitem):
+    if nextitem is None or nextitem.path != item.path:  # the last test of a file
+        _freeze_garbage_collector()
