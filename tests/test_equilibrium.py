@@ -169,32 +169,6 @@ def test_failures_are_errors_or_status():
         rj.equilibrium(disc, omega=2.0, guess=jnp.array([1.0]))
 
 
-def test_tolerances_are_data_not_recompiled():
-    """The default Newton solver's rtol/atol are arrays inside the program: other tolerances reuse
-    the compiled solve (no XLA compilation), and a looser one stops earlier, a tighter one later."""
-    model = BeadOnHoop(m=1.0, R=1.0, g=1.0)  # cos(phi) = g / (R w^2) for w^2 > g / R
-    compiles = []
-
-    def listen(name, duration, **kw):
-        if name.endswith("backend_compile_duration"):
-            compiles.append(name)
-
-    jax.monitoring.register_event_duration_secs_listener(listen)
-    try:
-        runs = {}
-        for rtol in (1e-4, 1e-8, 1e-13):
-            before = len(compiles)
-            runs[rtol] = rj.equilibrium(model, omega=1.7, guess=jnp.array([1.0]), rtol=rtol, atol=rtol)
-            if rtol != 1e-4:
-                assert len(compiles) == before, f"rtol={rtol} compiled again"
-    finally:
-        jax.monitoring.unregister_event_duration_listener(listen)
-    steps = [int(runs[r].num_steps) for r in (1e-4, 1e-8, 1e-13)]
-    errors = [abs(float(np.cos(runs[r].q[0])) - 1 / 1.7**2) for r in (1e-4, 1e-8, 1e-13)]
-    assert steps[0] < steps[2] and steps == sorted(steps)
-    assert errors[2] < 1e-14 and errors[0] > errors[2]
-
-
 def test_any_solver_optimistix_root_find_takes():
     """A least-squares solver (Levenberg-Marquardt) and a minimiser (BFGS) are accepted as well as
     root finders, and find the bead's leaning equilibrium cos(theta) = g / (R w^2)."""

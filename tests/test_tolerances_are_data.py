@@ -3,6 +3,7 @@ tolerance compiles nothing (a notebook user tightening ``rtol`` does not wait fo
 the tolerance still acts (the answers move the way the tolerance says). One registry: the entry
 point, two tolerances, and what the tighter one must change."""
 
+import contextlib
 from types import SimpleNamespace
 
 import jax
@@ -39,21 +40,28 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("name", list(CASES))
-def test_another_tolerance_compiles_nothing_and_still_acts(name):
-    call, (loose, tight), error = CASES[name]
-    compiles = []
+@contextlib.contextmanager
+def _compilations():
+    """The list of XLA compilations made inside the block."""
+    seen = []
 
     def listen(event, duration, **kw):
         if event.endswith("backend_compile_duration"):
-            compiles.append(event)
+            seen.append(event)
 
-    loose_answer = jax.block_until_ready(call(loose))  # compiles the program once
     jax.monitoring.register_event_duration_secs_listener(listen)
     try:
-        tight_answer = jax.block_until_ready(call(tight))
+        yield seen
     finally:
         jax.monitoring.unregister_event_duration_listener(listen)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_another_tolerance_compiles_nothing_and_still_acts(name):
+    call, (loose, tight), error = CASES[name]
+    loose_answer = jax.block_until_ready(call(loose))  # compiles the program once
+    with _compilations() as compiles:
+        tight_answer = jax.block_until_ready(call(tight))
     assert compiles == [], f"{name}: rtol={tight} compiled {len(compiles)} program(s) again"
     assert error(tight_answer) < error(loose_answer)
 
@@ -65,17 +73,8 @@ def test_spectrum_and_stability_tolerances_compile_nothing():
              lambda t: rj.stability_code(lin, rtol=t)]
     for call in calls:
         first = jax.block_until_ready(call(1e-6))
-        compiles = []
-
-        def listen(event, duration, **kw):
-            if event.endswith("backend_compile_duration"):
-                compiles.append(event)
-
-        jax.monitoring.register_event_duration_secs_listener(listen)
-        try:
+        with _compilations() as compiles:
             again = jax.block_until_ready(call(1e-7))
-        finally:
-            jax.monitoring.unregister_event_duration_listener(listen)
         assert compiles == []
         np.testing.assert_array_equal(np.asarray(first), np.asarray(again))  # well-separated: no tolerance decides
     # the growth threshold acts: K = diag(-1e-6, 1), M = 1 grows at 1e-3 of its frequency scale 1
