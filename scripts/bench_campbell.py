@@ -166,6 +166,21 @@ LINEARIZE_FIRST = textwrap.dedent("""
         t0 = time.perf_counter(); jax.block_until_ready(rj.linearize(model, omega=omega, kind="exact").K)
         out["steady"] = time.perf_counter() - t0
         out["n_dof"] = int(model.n_dof)
+    elif sys.argv[4] == "newton":  # floor: a bare optimistix Newton from the undeformed shape + the Hessian
+        import optimistix as optx
+        q0 = model.undeformed()
+
+        @jax.jit
+        def exact(model, q0):
+            grad = lambda q, _: jax.grad(lambda q: model.lagrangian(q, jnp.zeros_like(q), omega))(q)
+            q = optx.root_find(grad, optx.Newton(rtol=1e-10, atol=1e-10), q0, throw=False).value
+            z = jnp.concatenate([q, jnp.zeros_like(q)])
+            # q is returned too: where the Hessian does not depend on q (LongitudinalRod, a linear
+            # rod) XLA would otherwise drop the Newton solve from the program
+            return q, jax.hessian(lambda z_: model.lagrangian(z_[:q.size], z_[q.size:], omega))(z)
+
+        t0 = time.perf_counter(); jax.block_until_ready(exact(model, q0)); out["first"] = time.perf_counter() - t0
+        t0 = time.perf_counter(); jax.block_until_ready(exact(model, q0)); out["steady"] = time.perf_counter() - t0
     else:  # baseline: the bare Hessian of L in (q, qdot), jitted, first call
         q0 = model.undeformed()
         f = jax.jit(lambda z: jax.hessian(lambda z_: model.lagrangian(z_[:q0.size], z_[q0.size:], omega))(z))
@@ -180,19 +195,21 @@ BEAMS = ("ExactBeam", "NoShearBeam", "EulerBernoulliBeam", "InextensibleBeam", "
 
 def bench_linearize(n, omega, models=None):
     print(f"\nfirst rj.linearize(model(n={n}), omega={omega}, kind='exact') in fresh processes (cache off); {_load()}")
-    print(f"{'model':22} {'dof':>5} {'import s':>9} {'first s':>8} {'2nd s':>7} {'bare Hessian first s':>21} {'ratio':>6}")
+    print(f"{'model':22} {'dof':>5} {'import s':>9} {'first s':>8} {'2nd s':>7} {'bare Hessian first s':>21} "
+          f"{'ratio':>6} {'bare Newton + Hessian first s':>30}")
     rows = {}
     for name in models or BEAMS:
         try:
             r = _subprocess(LINEARIZE_FIRST, name, n, omega, "rotjax")
             b = _subprocess(LINEARIZE_FIRST, name, n, omega, "bare")
+            f = _subprocess(LINEARIZE_FIRST, name, n, omega, "newton")
         except RuntimeError as exc:
             print(f"{name:22} failed: {str(exc).strip().splitlines()[-1][:80]}")
             rows[name] = {"error": str(exc).strip().splitlines()[-1][:200]}
             continue
         print(f"{name:22} {r['n_dof']:5d} {r['import']:9.2f} {r['first']:8.2f} {r['steady']:7.3f} "
-              f"{b['first']:21.2f} {r['first'] / b['first']:6.2f}")
-        rows[name] = {"rotjax": r, "bare": b}
+              f"{b['first']:21.2f} {r['first'] / b['first']:6.2f} {f['first']:30.2f}")
+        rows[name] = {"rotjax": r, "bare": b, "newton": f}
     return rows
 
 

@@ -6,20 +6,25 @@ Rows (``--only`` takes these names):
     The Fig. 9 diagram of ``scripts/bench_fig9.py`` (its child process, reused): fresh processes,
     ``import rotjax`` + first call with the persistent cache off (``ROTJAX_CACHE_DIR=off``) and with
     a warm private cache, steady state; baselines: the same child on the baseline tree
-    (``--baseline``) and, for the steady state, as many jitted Newton solves one by one.
+    (``--baseline``) and, for the steady state, as many jitted Newton solves one by one; floor:
+    the bare JAX program of ``scripts/bench_floors.py`` (cache off and a warm JAX cache).
 ``chain``
     ``PlanarChain(N)`` Lagrangian -> all frequencies at 200 rates (``rj.campbell(...,
     kind='undeformed', n_modes=None)``), a fresh process each, whole process wall time including
     the interpreter and ``import rotjax``, cache off; baseline: the same problem with SymPy (second
-    derivatives of the Lagrangian at q = 0, lambdify, SciPy ``eigh``) in a fresh process.
+    derivatives of the Lagrangian at q = 0, lambdify, SciPy ``eigh``) in a fresh process; floor:
+    the same problem as a bare JAX program importing only ``jax`` (``bench_floors.py``; its
+    frequencies are checked against rotjax's), and the import time of each layer of the stack.
 ``campbell``
     ``rj.campbell(PlanarChain(64), 200 rates)`` steady state against a bare batched Cholesky +
     ``eigh`` of the same matrices, and its compile time in a fresh process
-    (``scripts/bench_campbell.py``'s ``bench_campbell``, reused, in a subprocess).
+    (``scripts/bench_campbell.py``'s ``bench_campbell``, reused, in a subprocess); floor of the
+    compile: the bare chain program's first call less its second.
 ``linearize``
     First ``rj.linearize(model(n=64), omega=3, kind='exact')`` of every beam model in fresh
     processes, cache off, against the first jitted call of the bare Hessian of its Lagrangian
-    (``bench_campbell``'s ``bench_linearize``).
+    (``bench_campbell``'s ``bench_linearize``); floor: a bare jitted optimistix Newton from the
+    undeformed shape and the Hessian there, in one program.
 ``spinup``
     Lowering and compile time of the whole ``rj.simulate`` spin-up solve in fresh processes, this
     tree against the baseline tree (``scripts/bench_spinup.py``'s child, reused).
@@ -171,6 +176,7 @@ def s(x, digits=2) -> str:
 
 def row_fig9(args, table):
     import bench_fig9
+    import bench_floors
 
     trees = {"this": ROOT, "baseline": tree(args.baseline)}
     with tempfile.TemporaryDirectory() as tmp:
@@ -184,12 +190,17 @@ def row_fig9(args, table):
                 failed[k] = (getattr(exc, "stderr", None) or repr(exc)).strip().splitlines()[-1:]
         if "this" in failed:
             raise RuntimeError(f"the Fig. 9 child failed on this tree: {failed['this']}")
+        floor = {"off": [], "warm": []}  # the bare program (scripts/bench_floors.py), same rounds
+        floor_cache = os.path.join(tmp, "floor")
+        bench_floors.fig9_child(run, result_line, ROOT, floor_cache)
         for _ in range(args.runs):
             for k, path in trees.items():
                 if k in failed:
                     continue
                 res[k]["off"].append(bench_fig9._child(str(path), "off", args.repeat))
                 res[k]["warm"].append(bench_fig9._child(str(path), caches[k], args.repeat))
+            floor["off"].append(bench_floors.fig9_child(run, result_line, ROOT)[2]["first"])
+            floor["warm"].append(bench_floors.fig9_child(run, result_line, ROOT, floor_cache)[2]["first"])
 
     def m(k, cache, field, i=0):  # i = 0: wall, 1: CPU time of the process
         rows = res[k][cache]
@@ -204,11 +215,15 @@ def row_fig9(args, table):
     first, warm, steady, newton = (m("this", c, f) for c, f in (("off", "first"), ("warm", "first"),
                                                                 ("off", "steady"), ("off", "baseline")))
     info = res["this"]["off"][0]
+    bare = "bare JAX program (optimistix Newton + Hessian + eigenvalues, 41 rates), first call"
     table.add("Fig. 9 diagram, fresh process, cache off",
-              f"{args.baseline}: import {wc('baseline', 'off', 'import')} + first {wc('baseline', 'off', 'first')}",
+              f"{args.baseline}: import {wc('baseline', 'off', 'import')} + first {wc('baseline', 'off', 'first')}; "
+              f"floor: {bare} {s(min(floor['off']))}",
               f"import {wc('this', 'off', 'import')} + first {wc('this', 'off', 'first')} "
               f"({info['compilations_first']} compilations)", "first call <= 1 s", met(first <= 1.0))
-    table.add("Fig. 9 diagram, first call, warm persistent cache", f"{args.baseline}: {wc('baseline', 'warm', 'first')}",
+    table.add("Fig. 9 diagram, first call, warm persistent cache",
+              f"{args.baseline}: {wc('baseline', 'warm', 'first')}; floor: {bare}, warm JAX cache "
+              f"{s(min(floor['warm']))}",
               wc("this", "warm", "first"), "<= 0.3 s", met(warm <= 0.3))
     table.add("Fig. 9 diagram, steady state", f"{info['info']['solves']} jitted Newton solves: {s(newton, 3)}",
               f"{s(steady, 3)} ({steady / newton:.1f}x Newton)", "(issue: 0.09 s)", "n/a")
@@ -263,6 +278,7 @@ CHAIN_CHILD = textwrap.dedent(r"""
 
 
 def row_chain(args, table):
+    import bench_floors
     import numpy as np
 
     sizes = [4, 64] if args.quick else [4, 16, 64]
@@ -270,11 +286,17 @@ def row_chain(args, table):
     res = {n: [] for n in sizes}
     warm = {n: [] for n in sizes}
     sym = {n: [] for n in sym_sizes}
+    floor = {n: {"off": [], "warm": []} for n in sizes}  # the bare JAX program (scripts/bench_floors.py)
+    imports = []
     caches = tempfile.TemporaryDirectory()
     for n in sizes:  # fill a private cache per size (the warm runs: a second process, as a user's)
         if run([sys.executable, "-c", CHAIN_CHILD, str(n), "200"], pythonpath=ROOT,
                cache=os.path.join(caches.name, str(n)))[4]:
             raise RuntimeError(f"chain child failed at N = {n}")
+        diff = bench_floors.chain_child(run, result_line, n, 200, ROOT, os.path.join(caches.name, f"floor{n}"),
+                                        check=True)[2]["agree"]
+        if diff > 1e-9:
+            raise RuntimeError(f"the bare chain's frequencies differ from rotjax's by {diff:.1e} at N = {n}")
     for _ in range(args.runs):
         for n in sizes:
             for cache, out in (("off", res), (os.path.join(caches.name, str(n)), warm)):
@@ -283,6 +305,10 @@ def row_chain(args, table):
                 if rc:
                     raise RuntimeError(se[-2000:])
                 out[n].append(dict(result_line(so), wall=wall, cpu=cpu))
+            for key, jc in (("off", None), ("warm", os.path.join(caches.name, f"floor{n}"))):
+                wall, cpu, r = bench_floors.chain_child(run, result_line, n, 200, ROOT, jc)
+                floor[n][key].append(dict(r, wall=wall, cpu=cpu))
+        imports.append(bench_floors.imports_child(run, result_line, ROOT)[2])
         for n in sym_sizes:
             if sym[n]:  # one SymPy run: the baseline is 10-100 times slower, its spread does not matter
                 continue
@@ -297,22 +323,32 @@ def row_chain(args, table):
             agree[n] = float(np.max(np.abs(a - b)) / np.max(np.abs(b)))
     base = ", ".join(f"N = {n}: {s(min(r['wall'] for r in sym[n]), 1)} ({min(r['cpu'] for r in sym[n]):.1f} s cpu)"
                      for n in sym_sizes)
+    def parts(rs):
+        return (f"{s(min(r['wall'] for r in rs))} whole process ({min(r['cpu'] for r in rs):.2f} s cpu; import "
+                f"{s(min(r['import'] for r in rs))}, first call {s(min(r['first'] for r in rs))}, second "
+                f"{s(min(r['second'] for r in rs), 3)})")
+
     for n in sizes:
-        for label, rs in (("cache off", res[n]), ("warm persistent cache", warm[n])):
+        for label, rs, key in (("cache off", res[n], "off"), ("warm persistent cache", warm[n], "warm")):
             wall = min(r["wall"] for r in rs)
-            detail = (f"{s(wall)} whole process ({min(r['cpu'] for r in rs):.2f} s cpu; import "
-                      f"{s(min(r['import'] for r in rs))}, first call {s(min(r['first'] for r in rs))}, second "
-                      f"{s(min(r['second'] for r in rs), 3)})")
             table.add(f"PlanarChain({n}) Lagrangian -> all frequencies at 200 rates, fresh process, {label}",
-                      f"SymPy {base}", detail, "<= 2.5 s including import", met(wall <= 2.5))
+                      f"SymPy {base}; floor: bare JAX program, `import jax` only, {label}: {parts(floor[n][key])}",
+                      parts(rs), "<= 2.5 s including import", met(wall <= 2.5))
     caches.cleanup()
+    table.note("imports of a fresh process, each layer after the ones before it (min of the rounds): " + ", ".join(
+        f"{k} {min(r[k] for r in imports):.2f} s" for k in imports[0])
+        + " (scipy.linalg: what JAX imports when it first initialises LAPACK)")
     if agree:
         table.note("chain: largest difference of the frequencies rotjax vs SymPy, relative to the largest: "
                    + ", ".join(f"N = {n}: {e:.1e}" for n, e in agree.items()))
 
 
 def row_campbell(args, table):
+    import bench_floors
+
     r = call_script("bench_campbell", "bench_campbell", 64, 200, 3 if args.quick else 7)
+    bare = [bench_floors.chain_child(run, result_line, 64, 200, ROOT)[2] for _ in range(args.runs)]
+    bare_compile = min(b["first"] - b["second"] for b in bare)
     wall = r["wall"]
     keys = list(wall)
     base = wall[keys[0]]
@@ -323,7 +359,9 @@ def row_campbell(args, table):
         table.add(f"rj.campbell(PlanarChain(64), 200 rates, kind='{kind}') steady",
                   f"bare vmap Cholesky + eigh: {s(base, 4)}", f"{s(wall[k], 4)} = {wall[k] / base:.1f}x bare",
                   "<= 1.5x", met(wall[k] / base <= 1.5))
-        table.add(f"rj.campbell(PlanarChain(64), kind='{kind}') compile, fresh process", "-",
+        table.add(f"rj.campbell(PlanarChain(64), kind='{kind}') compile, fresh process",
+                  f"floor: bare JAX program (Hessian at every rate + Cholesky + eigvalsh, "
+                  f"scripts/bench_floors.py), first - second call: {s(bare_compile)}",
                   f"{s(compile_s)} (first {s(first['first'])}, import {s(first['import'])})", "<= 1.5 s",
                   met(compile_s <= 1.5))
     table.note("campbell pieces (steady, wall min / bare): " + "; ".join(
@@ -333,7 +371,7 @@ def row_campbell(args, table):
 def row_linearize(args, table):
     models = ["ExactBeam", "InextensibleBeam", "LongitudinalRod"] if args.quick else None
     rows = call_script("bench_campbell", "bench_linearize", 64, 3.0, models)
-    worst, worst_name, bare_worst = 0.0, None, 0.0
+    worst, worst_name, bare_worst, newton = 0.0, None, 0.0, {}
     for name, r in rows.items():
         if "error" in r:
             table.note(f"linearize {name}: {r['error']}")
@@ -341,11 +379,13 @@ def row_linearize(args, table):
         if r["rotjax"]["first"] > worst:
             worst, worst_name = r["rotjax"]["first"], name
         bare_worst = max(bare_worst, r["bare"]["first"])
+        newton[name] = r["newton"]["first"]
     each = ", ".join(f"{k} {v['rotjax']['first']:.1f}" for k, v in rows.items() if "error" not in v)
     if worst_name is None:
         raise RuntimeError("no model could be measured")
     table.add("rj.linearize(beam(n=64), kind='exact') first call, fresh process, every model",
-              f"bare jitted Hessian of L, first call: up to {s(bare_worst)}",
+              f"bare jitted Hessian of L, first call: up to {s(bare_worst)}; floor: bare jitted optimistix "
+              f"Newton + Hessian, first call: " + ", ".join(f"{k} {v:.1f}" for k, v in newton.items()) + " s",
               f"up to {s(worst)} ({worst_name}); {each} s", "<= 2 s", met(worst <= 2.0))
 
 
