@@ -30,6 +30,7 @@ import numpy as np
 from .._core import _mechanics as mech
 from .._core import _traces
 from .._core._compile import compiler_options, jit
+from .._core._host import to_device
 from .._core._model import AbstractModel
 from .._linearization import _linearize as lin
 from .._linearization._routh import free_linearization
@@ -333,7 +334,7 @@ def _compiled(name: str, fn: Callable, problem: Problem, *static) -> Callable:
         # times); else the one traced here
         # Python scalars as (weakly typed) arrays, as jax.jit takes them: one program for both
         # values of a flag
-        args = tuple(jnp.asarray(a) if type(a) in (bool, int, float) else a for a in args)
+        args = tuple(to_device(a) if type(a) in (bool, int, float) else a for a in args)
         leaves, treedef = jax.tree_util.tree_flatten(args)
         arrays = [x for x in leaves if eqx.is_array(x)]
         try:

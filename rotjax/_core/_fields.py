@@ -27,6 +27,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._host import to_device
+
 RULES = ("finite", "positive", "nonnegative")
 _KEY = "rotjax"  # key of the field metadata
 
@@ -69,10 +71,7 @@ def as_param(x):
             return x
     if dtype == object or dtype == np.bool_ or not np.issubdtype(dtype, np.number):
         return x
-    x = jnp.asarray(x)
-    if not jnp.issubdtype(x.dtype, jnp.inexact):
-        x = x.astype(jnp.result_type(float))
-    return x
+    return to_device(x, None if np.issubdtype(dtype, np.inexact) else jnp.result_type(float))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ._host import to_device
 from ._fields import (  # noqa: F401  (the one validator set)
     _concrete,
     _is_traced,
@@ -84,7 +85,7 @@ def check_validity(model, omega, *, where: str | None = None) -> jax.Array:
     returns the ``ok`` flag as a boolean array (traced under ``jit``: fold it into the outcome,
     e.g. ``RESULTS.outside_model_validity``)."""
     if type(model).validity is AbstractModel.validity:  # no limits: nothing to evaluate
-        return jnp.asarray(True)
+        return to_device(True)
     v = model.validity(omega)
     if not isinstance(v, Validity):
         raise TypeError(f"{type(model).__name__}.validity must return a rotjax.Validity, got {type(v).__name__}")
@@ -138,12 +139,13 @@ def as_state(name: str, value, *, model=None, size: int | None = None, ndim: int
             raise ValueError(f"{name!r} must be an array of real numbers, got {value!r}")
         if np.issubdtype(arr.dtype, np.complexfloating):
             raise ValueError(f"{name!r} must be real, got the complex array {value!r}")
-        arr = jnp.asarray(value) if hasattr(value, "dtype") and not isinstance(value, np.ndarray) else jnp.asarray(arr)
+        if isinstance(value, jax.Array):
+            arr = value  # stays on the device
     if jnp.issubdtype(arr.dtype, jnp.complexfloating):
         raise ValueError(f"{name!r} must be real, got dtype {arr.dtype}")
     dtype = jnp.result_type(float) if not jnp.issubdtype(arr.dtype, jnp.inexact) else arr.dtype
     if model is not None:
         dtype = jnp.promote_types(dtype, model_dtype(model))
-    arr = arr.astype(dtype)
+    arr = arr.astype(dtype) if isinstance(arr, jax.core.Tracer) else to_device(arr, dtype)
     check_state(name, arr, size=size, ndim=ndim)
     return arr

@@ -29,6 +29,7 @@ from ._stability import STABILITY_LABELS, code_from_spectrum
 from ._targets import AbstractLinearizationTarget, resolve_target
 from ._tracking import track_modes
 from .._core._compile import filter_jit
+from .._core._host import first, to_device
 
 
 class CampbellDiagram(AbstractResult):
@@ -148,7 +149,7 @@ def spectra(lins, method: str):
     by every kind of linearisation. The mode shapes are not normalised (see
     :func:`normalise_columns`)."""
     result = lins.result if lins.result is not None else RESULTS.successful
-    result = jax.tree_util.tree_map(lambda a: jnp.broadcast_to(a, lins.M.shape[:1]), result)
+    result = jax.tree_util.tree_map(lambda a: to_device(np.broadcast_to(np.asarray(a), lins.M.shape[:1])), result)
     omega = lins.omega
     groups = plan_batch(lins.M, lins.C, lins.G, lins.K, method=method, omega=omega)
     if groups[0][0] is None:
@@ -206,7 +207,7 @@ def check_omegas(model, omegas) -> jax.Array:
         raise ValueError(f"'omegas' must be an array of finite real rates of shape {want}: {exc}") from None
     if w.ndim != (2 if model.spatial else 1) or w.shape[0] < 1 or (model.spatial and w.shape[1] != 3):
         raise ValueError(f"'omegas' must have shape {want} with N >= 1, got {w.shape}")
-    check_omega(model, w[0], validity=False)
+    check_omega(model, first(w), validity=False)
     check_validity_at_rates(model, w)
     return w
 
@@ -332,14 +333,14 @@ def campbell(
     modes = normalise_columns(np.take_along_axis(modes_all, perm[:, None, :], axis=2))
     return CampbellDiagram(
         omegas=omegas,
-        frequencies=jnp.asarray(lam_t.imag),
-        growth_rates=jnp.asarray(lam_t.real),
-        eigenvalues=jnp.asarray(lam_t),
-        modes=jnp.asarray(modes),
-        on_axis=jnp.asarray(np.asarray(sp.on_axis)[rows, perm]),
-        stability=jnp.asarray(codes),
+        frequencies=to_device(lam_t.imag),
+        growth_rates=to_device(lam_t.real),
+        eigenvalues=to_device(lam_t),
+        modes=to_device(modes),
+        on_axis=to_device(np.asarray(sp.on_axis)[rows, perm]),
+        stability=to_device(codes),
         q=lins.q,
-        mode_index=jnp.asarray(perm),
+        mode_index=to_device(perm),
         result=result,
         kind=target.kind,
         order=getattr(target, "order", None),

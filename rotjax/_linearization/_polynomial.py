@@ -31,6 +31,7 @@ import numpy as np
 from .._core._results import RESULTS
 from ._operators import Linearization, operators
 from .._core._compile import filter_jit
+from .._core._host import to_device
 
 
 def rates_on_a_ray(omegas) -> tuple[np.ndarray, np.ndarray] | None:
@@ -87,7 +88,7 @@ def quadratic_about(model, q, omegas, rotation, kind) -> Linearization | None:
         if ray is None:
             return None
         d, s = ray
-        direction = jnp.asarray(d, dt)
+        direction = to_device(d, dt)
     else:
         direction, s = None, np.asarray(omegas, np.float64)
     s = s.astype(dt)
@@ -95,7 +96,7 @@ def quadratic_about(model, q, omegas, rotation, kind) -> Linearization | None:
     h = h if h > 0 else dt.type(1)
     t = h / np.sqrt(dt.type(3))
     nodes = np.array([-h, 0, h, t], dt)
-    at = [np.asarray(X) for X in _node_operators(model, q, jnp.asarray(nodes), direction, rotation, kind)]
+    at = [np.asarray(X) for X in _node_operators(model, q, to_device(nodes), direction, rotation, kind)]
     if not all(np.all(np.isfinite(X)) for X in at):
         return None
     tol = 16 * q.shape[0] * np.finfo(dt).eps
@@ -109,9 +110,9 @@ def quadratic_about(model, q, omegas, rotation, kind) -> Linearization | None:
         return None
     n = s.shape[0]
     result = jax.tree_util.tree_map(lambda a: np.broadcast_to(a, (n,)), RESULTS.successful)
-    return Linearization(jnp.asarray(M), jnp.asarray(C), jnp.asarray(G), jnp.asarray(K),
-                         jnp.asarray(np.broadcast_to(np.asarray(q), (n, q.shape[0]))),
-                         jnp.asarray(omegas, dt), kind=kind, rotation=rotation, result=result)
+    return Linearization(to_device(M), to_device(C), to_device(G), to_device(K),
+                         to_device(np.broadcast_to(np.asarray(q), (n, q.shape[0]))),
+                         to_device(omegas, dt), kind=kind, rotation=rotation, result=result)
 
 
 __all__ = ["quadratic_about", "rates_on_a_ray"]

@@ -23,6 +23,7 @@ import optimistix as optx
 from jax.typing import ArrayLike
 
 from .._core import _mechanics as mech
+from .._core._host import first
 from .._core._model import AbstractModel
 from .._core._results import RESULTS, RotjaxError, raise_if_failed
 from .._core._validate import _concrete, as_state, check_model, check_param, check_rotation
@@ -288,7 +289,7 @@ def simulate(
     if rotation == "prescribed":
         if omega0 is not None:
             raise ValueError("'omega0' is for rotation='free'; pass the prescribed rotation as 'omega'")
-        omega_fn = as_profile(model, omega, ts[0])
+        omega_fn = as_profile(model, omega, first(ts))
         parts = [q0, qdot0]
     else:
         if omega is not None:
