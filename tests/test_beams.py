@@ -357,14 +357,17 @@ def test_large_resolution(name, n):
     B = sp.bmat([[I, Z], [Z, sp.csc_matrix(M)]], format="csc")
     lu = spl.splu(A)
     op = spl.LinearOperator(A.shape, matvec=lambda z: lu.solve(B @ z), dtype=float)
-    mu = spl.eigs(op, k=8, which="LM", return_eigenvectors=False)
+    v0 = np.ones(2 * m)  # ARPACK's start vector: its own is random, and so was the last digit checked
+    mu = spl.eigs(op, k=8, which="LM", return_eigenvectors=False, v0=v0)
     lam = 1.0 / mu
     f = np.sort(lam.imag[lam.imag > 0])[:3]
     ref = reference(MODELS[name][3], omega)
     err = np.abs(f / ref - 1)
-    # measured: noshear ~1e-9 (round-off and reference level); exact-p1 (3e-6, 2e-5, 9e-5), the
-    # h^2 error at n = 256 (16 x 16 = 256 times smaller than at n = 16)
-    assert np.all(err < {"noshear": 1e-7, "exact-p1": 2e-4}[name]), err
+    # noshear: the round-off of this state pencil, not a discretisation error. Measured (AMD EPYC):
+    # dense QZ of the same pencil (6.3e-8, 1.2e-9, 5.2e-9); ARPACK over 21 random start vectors,
+    # (3.1e-9, 3e-9..1.2e-8, 8e-10..1.1e-7). An O(h^2) discretisation gives 1e-6..1e-4 here.
+    # exact-p1: (3e-6, 2e-5, 9e-5), the h^2 error at n = 256 (16 x 16 = 256 times smaller than at n = 16)
+    assert np.all(err < {"noshear": 5e-7, "exact-p1": 2e-4}[name]), err
     tip = model.tip(jnp.asarray(q))
     exact_tip = 1.0 + axial_stretch(1.0, omega, EA=EA, rhoA=1.0, length=1.0, radius=R)[0]
     assert abs(float(tip[0]) - exact_tip) < 1e-9
